@@ -1,7 +1,8 @@
-"""``cohfipy vcrit``: the critical velocity of agglomeration from material properties, or its inverse.
+"""``cohfipy vcrit``: critical velocity of agglomeration from material properties, or its inverse.
 
-    cohfipy vcrit --hamaker A  [--d-min D] [--E ..] [--nu ..] [--d ..] [--rho ..] [--e-int ..] [--json PATH|-]
-    cohfipy vcrit --v-crit V   [...]        (the Hamaker constant that gives v_a,crit = V)
+    cohfipy vcrit --hamaker A [--d-min D] [--json PATH|-]   (v_a,crit for Hamaker constant A)
+    cohfipy vcrit --v-crit V  [--d-min D] [--json PATH|-]   (the A that gives v_a,crit = V)
+    material: [--E PA] [--nu NU] [--d DIAMETER] [--rho RHO] [--e-int E_INT] (seed Table 3 default)
 
 SI units throughout (J, m, m/s, Pa, kg/m^3). Head-on collision of two identical spheres, seed
 Section 2.2 corrected per MODEL.md s6 (see ``cohfipy.collision``); v_b,crit = 1.502 v_a,crit
@@ -18,6 +19,8 @@ from . import collision
 from .errors import InputError
 
 PROG = "cohfipy vcrit"
+DESCRIPTION = ("critical velocity of agglomeration v_a,crit from material properties, or the "
+               "Hamaker constant for a given v_a,crit (SI units)")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -27,11 +30,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     target.add_argument("--hamaker", type=float, metavar="A",
                         help="Hamaker constant A [J]: compute v_a,crit")
     target.add_argument("--v-crit", type=float, metavar="V", dest="v_crit",
-                        help="critical velocity of agglomeration [m/s]: compute the Hamaker constant")
+                        help="critical velocity of agglomeration [m/s]: compute A")
     parser.add_argument("--d-min", type=float, metavar="D", dest="d_min",
                         default=collision.D_MIN_DEFAULT,
                         help="vdW cut-off separation D_min [m] (default %(default)g)")
-    parser.add_argument("--E", type=float, dest="E", default=defaults.E,
+    parser.add_argument("--E", type=float, dest="E", metavar="PA", default=defaults.E,
                         help="Young's modulus [Pa] (default %(default)g, seed Table 3)")
     parser.add_argument("--nu", type=float, default=defaults.nu,
                         help="Poisson ratio [-] (default %(default)g)")
@@ -44,7 +47,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--rtol", type=float, default=1e-8,
                         help="relative tolerance of the result (default %(default)g)")
     parser.add_argument("--json", metavar="PATH", dest="json_path", default=None,
-                        help="also write the result as JSON to PATH; '-' prints only JSON to stdout")
+                        help="also write the result as JSON to PATH ('-': only JSON, to stdout)")
 
 
 def compute(args) -> dict:
@@ -88,9 +91,10 @@ def format_table(result: dict) -> str:
         ("cut-off D_min", f"{result['d_min'] * 1e9:.4g} nm"),
         ("v_a,crit", f"{result['v_a_crit'] * 100:.6g} cm/s{mark('v_a_crit')}"),
         ("v_b,crit = 1.502 v_a,crit", f"{result['v_b_crit'] * 100:.6g} cm/s"),
-        ("vdW work W, cap F(D_min)", f"{result['vdw_work']:.4g} J, {result['vdw_force_cap']:.4g} N"),
-        ("material", f"d = {mat['d'] * 1e6:g} um, rho = {mat['rho']:g} kg/m^3, E = {mat['E']:g} Pa, "
-                     f"nu = {mat['nu']:g}, e_int = {mat['e_int']:g}"),
+        ("vdW work W, cap F(D_min)",
+         f"{result['vdw_work']:.4g} J, {result['vdw_force_cap']:.4g} N"),
+        ("material", f"d = {mat['d'] * 1e6:g} um, rho = {mat['rho']:g} kg/m^3, "
+                     f"E = {mat['E']:g} Pa, nu = {mat['nu']:g}, e_int = {mat['e_int']:g}"),
     ]
     width = max(len(name) for name, _ in rows)
     return "\n".join(f"  {name:<{width}}  {value}" for name, value in rows)
@@ -124,7 +128,7 @@ def main(argv=None) -> int:
     A negative value in exponent notation must be attached: ``--hamaker=-1e-19`` (argparse reads
     ``-1e-19`` alone as an option).
     """
-    parser = _OneLineParser(prog=PROG, description=__doc__.splitlines()[0])
+    parser = _OneLineParser(prog=PROG, description=DESCRIPTION)
     add_arguments(parser)
     try:
         args = parser.parse_args(argv)

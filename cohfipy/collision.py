@@ -147,7 +147,9 @@ def hertz_stiffness(material):
 
 
 def damping_prefactor(e_int):
-    """alpha = sqrt(5) (-ln e_int)/sqrt(pi^2 + ln^2 e_int) [-], so that eta = alpha sqrt(m_eff k) delta^(1/4).
+    """Damping prefactor alpha = sqrt(5) (-ln e)/sqrt(pi^2 + ln^2 e) [-], e = e_int.
+
+    The damping coefficient is eta = alpha sqrt(m_eff k) delta^(1/4) [kg s^-1].
 
     This is seed Eq. 32 with sqrt(R_eff) under the root (MODEL.md s6):
     (2/3) sqrt(15 m_eff E_eff sqrt(R_eff)) = sqrt(5) sqrt(m_eff k). For Hertz contact it gives a dry
@@ -228,6 +230,16 @@ class _ScaledContact:
     dissipated: float    # [m_eff V^2]
 
 
+def _event(index, *, direction, terminal):
+    """A solve_ivp event: component ``index`` of the state crosses 0 in ``direction``."""
+
+    def event(_t, y):
+        return y[index]
+
+    event.direction, event.terminal = direction, terminal
+    return event
+
+
 def _integrate_contact(alpha, u0, phi, *, rtol, method="DOP853"):
     """Integrate x'' = -x^(3/2) - alpha x^(1/4) x' + phi, x(0) = 0, x'(0) = u0 (scaled Eq. 29).
 
@@ -241,18 +253,9 @@ def _integrate_contact(alpha, u0, phi, *, rtol, method="DOP853"):
         damping = alpha * math.sqrt(math.sqrt(x)) * y[1]
         return [y[1], phi - x * math.sqrt(x) - damping, damping * y[1]]
 
-    def rebound(_t, y):
-        return y[0]
-
-    def turning(_t, y):
-        return y[1]
-
-    rebound.terminal, rebound.direction = True, -1.0
-    minimum = lambda t, y: turning(t, y)  # noqa: E731  x' from - to +: stuck inside contact
-    minimum.terminal, minimum.direction = True, 1.0
-    maximum = lambda t, y: turning(t, y)  # noqa: E731  x' from + to -: maximum overlap
-    maximum.terminal, maximum.direction = False, -1.0
-
+    rebound = _event(0, direction=-1.0, terminal=True)   # delta back to 0: contact ends
+    minimum = _event(1, direction=+1.0, terminal=True)   # x' from - to +: stuck inside contact
+    maximum = _event(1, direction=-1.0, terminal=False)  # x' from + to -: maximum overlap
     sol = solve_ivp(rhs, (0.0, _T_MAX_SCALED), [0.0, u0, 0.0], method=method, rtol=rtol,
                     atol=rtol * 1e-3, events=(rebound, minimum, maximum))
     if sol.status != 1:
@@ -368,7 +371,7 @@ def _ode_rtol(rtol):
 
 
 def _bracket_log(fun, x0, factor):
-    """Multiply x0 by factor**(+-n) until fun changes sign; returns (x_lo, x_hi) with fun(lo) <= 0 < fun(hi)."""
+    """Multiply x0 by factor**(+-n) until fun changes sign: (lo, hi) with fun(lo) <= 0 < fun(hi)."""
     f0 = fun(x0)
     lo, hi = (x0, None) if f0 <= 0 else (None, x0)
     x = x0
@@ -394,8 +397,13 @@ def _critical_velocity(setup, rtol):
     ode_rtol = _ode_rtol(rtol)
     if setup.alpha == 0.0:
         return 0.0  # e_int = 1: nothing is dissipated, every pair separates
-    margin = lambda v: _escape_margin(v, setup, rtol=ode_rtol)  # noqa: E731
-    lower = lambda v: math.sqrt(2.0 * _dissipated(v, setup, rtol=ode_rtol) / setup.m_eff)  # noqa: E731
+
+    def margin(v):
+        return _escape_margin(v, setup, rtol=ode_rtol)
+
+    def lower(v):
+        return math.sqrt(2.0 * _dissipated(v, setup, rtol=ode_rtol) / setup.m_eff)
+
     # D_diss grows with the impact speed, so v -> sqrt(2 D_diss(v)/m_eff) maps lower bounds of the
     # root to lower bounds, contracting by about 1 - e_int^2: two steps from v = 0 land close to it.
     v_0 = lower(0.0)

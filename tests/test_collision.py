@@ -21,6 +21,12 @@ from cohfipy.errors import InputError
 A_REF = 1e-19  # J: v_a,crit ~ 0.34 cm/s with Table 3 properties, inside the paper's Case I range
 
 
+def close(expected, rel):
+    """pytest.approx with a purely relative tolerance: its default abs=1e-12 would swallow every
+    SI quantity here (overlaps ~1e-7 m, times ~1e-5 s, energies ~1e-16 J, A ~1e-19 J)."""
+    return pytest.approx(expected, rel=rel, abs=0.0)
+
+
 # --- dry restitution and energy -------------------------------------------------------------------
 
 @pytest.mark.parametrize("v_impact", [1e-4, 3e-3, 0.1, 10.0])
@@ -54,7 +60,7 @@ def test_calibrated_damping_prefactor_equals_seed_one():
     seed = damping_prefactor(0.97)
     calibrated = brentq(lambda a: hertz_restitution(a, rtol=1e-12) - 0.97, 0.5 * seed, 2 * seed,
                         xtol=1e-14)
-    assert calibrated == pytest.approx(seed, rel=1e-7)
+    assert calibrated == close(seed, rel=1e-7)
 
 
 @pytest.mark.parametrize("cohesion", [False, True])
@@ -65,8 +71,8 @@ def test_energy_is_conserved_without_damping(cohesion):
     result = collide(5e-3, hamaker=A_REF, material=material, cohesion=cohesion)
     assert result.dissipated == 0.0
     assert not result.stuck
-    assert result.exit_speed == pytest.approx(result.contact_speed, rel=1e-8)
-    assert result.restitution == pytest.approx(1.0, rel=1e-8)
+    assert result.exit_speed == close(result.contact_speed, rel=1e-8)
+    assert result.restitution == close(1.0, rel=1e-8)
 
 
 def test_non_stiff_integrator_agrees_with_radau():
@@ -76,9 +82,21 @@ def test_non_stiff_integrator_agrees_with_radau():
     explicit = collide(5e-3, method="DOP853", **kwargs)
     implicit = collide(5e-3, method="Radau", **kwargs)
     assert 0.5 < explicit.restitution < 0.9  # cohesion matters at this speed
-    assert explicit.restitution == pytest.approx(implicit.restitution, rel=1e-8)
-    assert explicit.max_overlap == pytest.approx(implicit.max_overlap, rel=1e-8)
-    assert explicit.contact_time == pytest.approx(implicit.contact_time, rel=1e-8)
+    assert explicit.restitution == close(implicit.restitution, rel=1e-8)
+    assert explicit.max_overlap == close(implicit.max_overlap, rel=1e-8)
+    assert explicit.contact_time == close(implicit.contact_time, rel=1e-8)
+
+
+@pytest.mark.parametrize("factor", [1.01, 2.0, 10.0])
+def test_restitution_from_exit_speed_matches_energy_balance(factor):
+    # Restitution from the integrated exit speed and W, against the one from the integrated
+    # dissipation, 1 - e^2 = D_diss/((1/2) m_eff v^2): two different integrated quantities, which
+    # agree to the integrator's error (~1e-10 even at 1.01 v_crit, where e^2 ~ 0.02 amplifies it
+    # 50-fold); asserted at 1e-7.
+    v = factor * critical_velocity(hamaker=A_REF)
+    result = collide(v, hamaker=A_REF)
+    kinetic = 0.5 * collision.effective_mass(Material()) * v**2
+    assert result.restitution == close(math.sqrt(1 - result.dissipated / kinetic), rel=1e-7)
 
 
 def test_dry_contact_matches_hertz_theory():
@@ -88,23 +106,29 @@ def test_dry_contact_matches_hertz_theory():
     material = Material(e_int=1.0)
     v = 0.1
     result = collide(v, hamaker=A_REF, material=material, cohesion=False)
-    m_eff = collision.effective_mass(material)
+    m_eff = material.rho * math.pi * material.d**3 / 6 / 2  # reduced mass of two equal spheres
     e_eff = material.E / (2 * (1 - material.nu**2))  # corrected Eq. 30, identical spheres
     delta_max = (15 * m_eff * v**2 / (16 * e_eff * math.sqrt(material.d / 4))) ** 0.4
-    assert result.max_overlap == pytest.approx(delta_max, rel=1e-8)
-    assert result.contact_time == pytest.approx(2.9432 * delta_max / v, rel=1e-4)
+    assert result.max_overlap == close(delta_max, rel=1e-8)
+    assert result.contact_time == close(2.9432 * delta_max / v, rel=1e-4)
 
 
 # --- van der Waals attraction ---------------------------------------------------------------------
 
 @pytest.mark.parametrize("d_min", [0.165e-9, 0.4e-9])
 def test_vdw_work_closed_form_equals_quadrature(d_min):
-    # quad on [0, D_min] (constant, the Eq. 35 cap) and [D_min, inf) (smooth 1/D^2 tails);
-    # its error estimate is ~1e-14 relative; asserted at 1e-10
+    # quad on [0, D_min] (the constant Eq. 35 cap), on [D_min, 1 mm] in ln D (the 1/(D + h)^2 terms
+    # fall off on the scales D_min, 4 nm and 90 nm, which a plain [D_min, inf) map misses) and on
+    # [1 mm, inf) (smooth, 5e-6 of the total, which is above the tolerance). Error estimates are
+    # ~1e-14 relative (measured agreement 1e-15); asserted at 1e-10.
     force = lambda gap: vdw_force(gap, hamaker=A_REF, d_min=d_min)  # noqa: E731
-    capped, _ = quad(force, 0.0, d_min)
-    tail, _ = quad(force, d_min, np.inf, limit=200, epsrel=1e-13)
-    assert vdw_work(hamaker=A_REF, d_min=d_min) == pytest.approx(capped + tail, rel=1e-10)
+    opts = dict(epsabs=0.0, epsrel=1e-13, limit=200)
+    capped, _ = quad(force, 0.0, d_min, **opts)
+    near, _ = quad(lambda s: force(math.exp(s)) * math.exp(s), math.log(d_min), math.log(1e-3),
+                   **opts)
+    far, _ = quad(force, 1e-3, np.inf, **opts)
+    assert far > 1e-6 * (capped + near)  # the far piece matters at this tolerance
+    assert vdw_work(hamaker=A_REF, d_min=d_min) == close(capped + near + far, rel=1e-10)
 
 
 def test_vdw_force_is_the_symmetric_nine_term_sum_capped_below_d_min():
@@ -118,10 +142,10 @@ def test_vdw_force_is_the_symmetric_nine_term_sum_capped_below_d_min():
     gap = 1e-9
     expected = A_REF / 6 * sum(ra * rb / (ra + rb) / (gap + ha + hb) ** 2
                                for ra, ha in levels for rb, hb in levels)
-    assert vdw_force(gap, hamaker=A_REF) == pytest.approx(expected, rel=1e-12)
+    assert vdw_force(gap, hamaker=A_REF) == close(expected, rel=1e-12)
     cap = vdw_force(0.165e-9, hamaker=A_REF)
-    assert vdw_force(np.array([-5e-9, 0.0, 0.1e-9]), hamaker=A_REF) == pytest.approx([cap] * 3,
-                                                                                      rel=1e-15)
+    in_cap = vdw_force(np.array([-5e-9, 0.0, 0.1e-9]), hamaker=A_REF)
+    assert in_cap == close([cap] * 3, rel=1e-15)
     assert vdw_force(0.2e-9, hamaker=A_REF) < cap
 
 
@@ -140,7 +164,7 @@ def test_critical_velocity_converges_as_tolerances_tighten():
     # v_a,crit at rtol 1e-7 and 1e-9 (contact integrated at 1e-9 and 1e-11) agree to 1e-6
     coarse = critical_velocity(hamaker=A_REF, rtol=1e-7)
     fine = critical_velocity(hamaker=A_REF, rtol=1e-9)
-    assert coarse == pytest.approx(fine, rel=1e-6)
+    assert coarse == close(fine, rel=1e-6)
 
 
 def test_critical_velocity_scales_as_e_to_the_minus_one_third_in_the_capped_force_regime():
@@ -158,7 +182,7 @@ def test_critical_velocity_scales_as_e_to_the_minus_one_third_in_the_capped_forc
                for m in materials) > 300
     v_crit = [critical_velocity(hamaker=hamaker, material=m) for m in materials]
     slope = np.polyfit(np.log(moduli), np.log(v_crit), 1)[0]
-    assert slope == pytest.approx(-1.0 / 3.0, abs=2e-3)
+    assert abs(slope + 1.0 / 3.0) < 2e-3
 
 
 def test_critical_velocity_increases_with_hamaker_constant():
@@ -174,7 +198,17 @@ def test_critical_velocity_increases_with_hamaker_constant():
 def test_inverse_reproduces_its_input(v_target, d_min):
     # A to rtol 1e-8, and d ln v/d ln A < 1, so v(A) reproduces v to ~1e-8: asserted at 1e-6
     hamaker = hamaker_for_critical_velocity(v_target, d_min=d_min)
-    assert critical_velocity(hamaker=hamaker, d_min=d_min) == pytest.approx(v_target, rel=1e-6)
+    assert critical_velocity(hamaker=hamaker, d_min=d_min) == close(v_target, rel=1e-6)
+
+
+def test_case_i_hamaker_constants_regression():
+    # The Hamaker constants handed to models/case1_hamaker.py (D_min = 0.165 nm, Table 3 material),
+    # as computed when this test was written; a change beyond the 1e-8 solver tolerance (asserted
+    # at 1e-6) means the physics changed and the Case I model must be regenerated.
+    expected = {0.22e-2: 5.973722e-20, 0.34e-2: 1.010257e-19, 0.45e-2: 1.416284e-19,
+                0.59e-2: 1.962518e-19}
+    for v_target, hamaker in expected.items():
+        assert hamaker_for_critical_velocity(v_target) == close(hamaker, rel=1e-6)
 
 
 def test_no_damping_means_no_critical_velocity():
@@ -261,8 +295,8 @@ def test_main_prints_json(capsys):
     assert cli_vcrit.main(["--hamaker", "1e-19", "--json", "-"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert {"v_a_crit", "v_b_crit", "hamaker", "d_min", "material"} <= doc.keys()
-    assert doc["v_a_crit"] == pytest.approx(critical_velocity(hamaker=1e-19), rel=1e-7)
-    assert doc["v_b_crit"] == pytest.approx(1.502 * doc["v_a_crit"], rel=1e-12)
+    assert doc["v_a_crit"] == close(critical_velocity(hamaker=1e-19), rel=1e-7)
+    assert doc["v_b_crit"] == close(1.502 * doc["v_a_crit"], rel=1e-12)
     assert doc["hamaker"] == 1e-19 and doc["d_min"] == 0.165e-9
     assert doc["material"]["E"] == 10e6 and doc["material"]["roughness"]["rms_small"] == 2.411e-9
 
@@ -272,6 +306,6 @@ def test_main_inverse_writes_table_and_json_file(tmp_path, capsys):
     assert cli_vcrit.main(["--v-crit", "0.0034", "--d-min", "4e-10", "--json", str(path)]) == 0
     assert "v_a,crit" in capsys.readouterr().out
     doc = json.loads(path.read_text())
-    assert doc["v_a_crit"] == pytest.approx(0.0034, rel=1e-6)
-    assert doc["hamaker"] == pytest.approx(
+    assert doc["v_a_crit"] == close(0.0034, rel=1e-6)
+    assert doc["hamaker"] == close(
         hamaker_for_critical_velocity(0.0034, d_min=4e-10), rel=1e-6)
