@@ -1,0 +1,100 @@
+"""Cohesion closures: success factors, <e_eff> and collision rates (kind ``cohesion``).
+
+Kellogg et al. (2017) via seed Table 1, corrected per CLOSURES.md s5. Velocity variances: each
+agglomerate carries (3/2) T_s over dof_i quadratic degrees of freedom (dof_1 = 3, dof_2 = 5), so
+the per-component translational variance of species i is X_i T_s = 3 T_s/(m_i dof_i), i.e.
+theta for singlets and 0.3 theta for doublets (m_2 = 2 m_1), and the relative-velocity variance of
+an i-j pair is sigma2_ij = T_s (X_i + X_j): sigma2_11 = 2 theta, sigma2_12 = 1.3 theta [m^2 s^-2].
+
+A cohesion closure has the signature ``cohesion(theta, v_a_crit, v_b_crit, e_int) -> CohesionFactors``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.special import kve
+
+from ..errors import InputError
+from . import closure
+
+DOF_1, DOF_2 = 3, 5
+#: relative-velocity variance of a singlet-singlet pair per unit theta (sigma2_11 / theta)
+VAR_11 = 2.0 * 3.0 / DOF_1
+#: relative-velocity variance of a singlet-doublet pair per unit theta (sigma2_12 / theta)
+VAR_12 = 3.0 / DOF_1 + 3.0 / (2.0 * DOF_2)
+
+
+@dataclass(frozen=True)
+class CohesionFactors:
+    s_agg: np.ndarray  # success factor of aggregation of 1-1 collisions [-] (seed Eq. 3)
+    s_brk: np.ndarray  # success factor of breakage of 1-2 collisions [-] (seed Eq. 4, S_break,1,2)
+    e_eff: np.ndarray  # mean effective restitution of non-sticking 1-1 collisions [-] (seed Eq. 9)
+
+
+def s_agg(theta, v_a_crit):
+    """S_agg,1,1 = P(v_n < v_a) = 1 - exp(-v_a^2/(2 sigma2_11)) = 1 - exp(-v_a^2/(4 theta)) [-] (seed Eq. 3).
+
+    theta [m^2 s^-2], v_a_crit [m s^-1]; v_n is Rayleigh-distributed (flux-weighted normal impact).
+    """
+    return -np.expm1(-np.square(v_a_crit) / (2.0 * VAR_11 * theta))
+
+
+def s_brk(theta, v_b_crit):
+    """S_break,1,2 = P(v_n > v_b) = exp(-v_b^2/(2 sigma2_12)) = exp(-v_b^2/(2.6 theta)) [-] (seed Eq. 4)."""
+    return np.exp(-np.square(v_b_crit) / (2.0 * VAR_12 * theta))
+
+
+def e_eff_mean(theta, v_a_crit, e_int):
+    """<e_eff> = e_int z e^z [K1(z) - K0(z)], z = v_a^2/(8 theta) [-] (seed Eqs. 7-9, 15 in closed form).
+
+    Average of e_eff(v) = e_int sqrt(1 - v_a^2/v^2) over the non-sticking (v > v_a) Rayleigh impacts
+    (CLOSURES.md s5). Limits: z -> 0 gives e_int; z -> inf gives e_int sqrt(pi/(8 z)).
+    """
+    z = np.square(v_a_crit) / (8.0 * theta) * np.ones_like(theta)
+    small = z < 1e-12
+    zs = np.where(small, 1.0, z)
+    with np.errstate(invalid="ignore"):
+        # z K1 -> 1 and z K0 -> 0 as z -> 0: the series 1 + (z^2/2) ln z + ... differs by < 1e-20
+        ratio = np.where(small, 1.0, zs * (kve(1, zs) - kve(0, zs)))
+    return e_int * ratio
+
+
+@closure("cohesion")
+def kellogg_2017(theta, v_a_crit, v_b_crit, e_int):
+    """Kellogg et al. (2017): S_agg, S_break and <e_eff> from the granular temperature (seed Table 1)."""
+    return CohesionFactors(s_agg(theta, v_a_crit), s_brk(theta, v_b_crit), e_eff_mean(theta, v_a_crit, e_int))
+
+
+@closure("cohesion")
+def non_cohesive(theta, v_a_crit, v_b_crit, e_int):
+    """No aggregation or breakage, <e_eff> = e_int: the non-cohesive kinetic theory."""
+    zero = np.zeros_like(np.asarray(theta, dtype=float))
+    return CohesionFactors(zero, zero, e_int + zero)
+
+
+def mean_relative_speed(var_ij, theta):
+    """<g_ij> = sqrt(8 sigma2_ij / pi) [m s^-1], mean relative speed of Maxwellian pairs."""
+    return np.sqrt(8.0 * var_ij * theta / np.pi)
+
+
+COLLISION_RATES = ("events", "seed-literal")
+
+
+def collision_rates(n_1, n_2, d_1, d_12, g0_11, g0_12, theta, *, kind="events"):
+    """Collision rates (N_11, N_12) [m^-3 s^-1] of seed Eqs. 5-6.
+
+    ``"events"`` (default): rates of collision events, which the stoichiometry of seed Eqs. 1-2
+    requires (CLOSURES.md s5): N_11 = (1/2) n_1^2 pi d_1^2 g0 <g_11> = 2 sqrt(pi) n_1^2 d_1^2 g0 sqrt(theta),
+    N_12 = n_1 n_2 pi d_12^2 g0 <g_12>.
+    ``"seed-literal"``: seed Eqs. 5-6 as printed with the evident sqrt(T_s X/pi) fix, which count
+    1-1 events twice and 1-2 events sqrt(2) times.
+    n [m^-3], d [m], theta [m^2 s^-2].
+    """
+    n11 = 0.5 * n_1**2 * np.pi * d_1**2 * g0_11 * mean_relative_speed(VAR_11, theta)
+    n12 = n_1 * n_2 * np.pi * d_12**2 * g0_12 * mean_relative_speed(VAR_12, theta)
+    if kind == "events":
+        return n11, n12
+    if kind == "seed-literal":
+        return 2.0 * n11, np.sqrt(2.0) * n12
+    raise InputError("options.collision_rates", kind, f"must be one of {', '.join(COLLISION_RATES)}")

@@ -1,0 +1,91 @@
+"""Gas-solid drag laws (kind ``drag``).
+
+Every drag law has the signature ``drag(phi, phi_i, slip, d_i, rho_g, mu_g) -> beta_i``:
+
+phi     total solid volume fraction [-] (phi_1 + phi_2; the laws are evaluated at total phi)
+phi_i   volume fraction of the species the drag acts on [-]
+slip    magnitude of the slip velocity |u_g - u_i| [m s^-1]
+d_i     diameter of the species (volume-equivalent for agglomerates) [m]
+rho_g   gas density [kg m^-3];   mu_g  gas viscosity [Pa s]
+
+and returns beta_i [kg m^-3 s^-1], the coefficient of F_drag,g,i = beta_i (u_g - u_i) (seed Eq. 19).
+As phi -> 0 and Re -> 0 every law gives Stokes drag 3 pi mu_g d_i (u_g - u_i) per particle.
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy.special import xlogy
+
+from . import closure
+
+
+def _koch_hill_F(phi, re):
+    """Normalised drag F(phi, Re) of Koch-Hill-Ladd extended by Benyahia et al. (2006).
+
+    CLOSURES.md s3 (MFIX drag_gs.f:1201-1318), with the coefficients corrected from seed App. A:
+    (135/64) phi ln phi, sqrt(2/phi)/40, 17.89 in F2, and F3 for the second "F1".
+    ``re`` is the radius-based Reynolds number rho_g eps_g |slip| d / (2 mu_g).
+    """
+    phi = np.asarray(phi, dtype=float)
+    dense = 10.0 * phi / (1.0 - phi) ** 3
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        w = np.exp(-10.0 * (0.4 - phi) / np.where(phi > 0, phi, 1.0))
+        w = np.where(phi > 0, w, 0.0)
+        root = 3.0 * np.sqrt(phi / 2.0) + (135.0 / 64.0) * xlogy(phi, phi)
+        f0 = (1 - w) * (1 + root + 17.14 * phi) / (1 + 0.681 * phi - 8.48 * phi**2 + 8.16 * phi**3) + w * dense
+        f2 = (1 - w) * (1 + root + 17.89 * phi) / (1 + 0.681 * phi - 11.03 * phi**2 + 15.41 * phi**3) + w * dense
+        f0 = np.where(phi >= 0.4, dense, f0)
+        f2 = np.where(phi >= 0.4, dense, f2)
+        f1 = np.where(phi <= 0.1, np.sqrt(2.0 / np.where(phi > 0, phi, 1.0)) / 40.0,
+                      0.11 + 5.1e-4 * np.exp(11.6 * phi))
+        f3 = np.where(phi < 0.0953, 0.9351 * phi + 0.03667,
+                      0.0673 + 0.212 * phi + 0.0232 / (1 - phi) ** 5)
+        re_t1 = (f2 - 1.0) / (3.0 / 8.0 - f3)
+        re_t2 = (f3 + np.sqrt(f3**2 - 4.0 * f1 * (f0 - f2))) / (2.0 * f1)
+        dilute = np.where(re <= re_t1, 1.0 + 3.0 / 8.0 * re, f2 + f3 * re)
+        moderate = np.where(re <= re_t2, f0 + f1 * re**2, f2 + f3 * re)
+    return np.where(phi <= 0.01, dilute, moderate)
+
+
+@closure("drag")
+def koch_hill_benyahia(phi, phi_i, slip, d_i, rho_g, mu_g):
+    """Koch-Hill-Ladd drag extended by Benyahia, Syamlal & O'Brien (2006); seed default.
+
+    beta_i = 18 mu_g eps_g^2 phi_i F / d_i^2 [kg m^-3 s^-1] (CLOSURES.md s3; seed App. A corrected).
+    F is discontinuous in phi at phi = 0.01 (as in MFIX): kept for fidelity.
+    """
+    eps_g = 1.0 - phi
+    re = rho_g * eps_g * np.abs(slip) * d_i / (2.0 * mu_g)
+    return 18.0 * mu_g * eps_g**2 * phi_i * _koch_hill_F(phi, re) / d_i**2
+
+
+def _wen_yu_cd(re):
+    """Schiller-Naumann drag coefficient with the Newton plateau C_d = 0.44 above Re = 1000."""
+    re = np.maximum(re, 1e-300)
+    return np.where(re < 1000.0, 24.0 / re * (1.0 + 0.15 * re**0.687), 0.44)
+
+
+@closure("drag")
+def wen_yu(phi, phi_i, slip, d_i, rho_g, mu_g):
+    """Wen & Yu (1966): beta_i = (3/4) C_d rho_g eps_g phi_i |slip| eps_g^-2.65 / d_i [kg m^-3 s^-1].
+
+    Re = eps_g rho_g |slip| d_i / mu_g; C_d from Schiller-Naumann. Written with 24/Re expanded so
+    that slip -> 0 stays finite (beta -> 18 mu_g phi_i eps_g^-1.65 / d_i^2).
+    """
+    eps_g = 1.0 - phi
+    re = eps_g * rho_g * np.abs(slip) * d_i / mu_g
+    # (3/4) C_d Re = 18 (1 + 0.15 Re^0.687) for Re < 1000, 0.33 Re above
+    cd_re = np.where(re < 1000.0, 18.0 * (1.0 + 0.15 * re**0.687), 0.75 * 0.44 * re)
+    return cd_re * mu_g * phi_i * eps_g**-1.65 / d_i**2
+
+
+@closure("drag")
+def gidaspow(phi, phi_i, slip, d_i, rho_g, mu_g):
+    """Gidaspow (1994): Ergun for eps_g < 0.8, Wen-Yu above [kg m^-3 s^-1].
+
+    Ergun per species: 150 phi phi_i mu_g / (eps_g d_i^2) + 1.75 rho_g phi_i |slip| / d_i.
+    Note: the Ergun branch does not reduce to Stokes drag; it only applies for phi > 0.2.
+    """
+    eps_g = 1.0 - phi
+    ergun = 150.0 * phi * phi_i * mu_g / (eps_g * d_i**2) + 1.75 * rho_g * phi_i * np.abs(slip) / d_i
+    return np.where(eps_g < 0.8, ergun, wen_yu(phi, phi_i, slip, d_i, rho_g, mu_g))

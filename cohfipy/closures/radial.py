@@ -1,0 +1,57 @@
+"""Radial distribution functions at contact (kind ``radial``).
+
+Every radial closure has the signature ``radial(phi_1, phi_2, d_1, d_2) -> (g0_11, g0_12)``:
+the pair radial distribution functions [-] of singlet-singlet and singlet-doublet contacts, given
+the species volume fractions [-] and diameters [m] (d_2: the doublets' volume-equivalent
+diameter). The monodisperse Garzo-Dufty closures use :func:`carnahan_starling_g0` and
+:func:`carnahan_starling_derivative` at total phi (CLOSURES.md s4).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from . import closure
+
+
+def carnahan_starling_g0(phi):
+    """Carnahan-Starling g0 = (1 - phi/2)/(1 - phi)^3 [-] at total solid fraction phi (seed Eq. 14)."""
+    return (1.0 - 0.5 * phi) / (1.0 - phi) ** 3
+
+
+def carnahan_starling_derivative(phi):
+    """d g0 / d phi = (2.5 - phi)/(1 - phi)^4 [-] of the Carnahan-Starling g0 (MFIX rdf_mod.f:475)."""
+    return (2.5 - phi) / (1.0 - phi) ** 4
+
+
+@closure("radial")
+def carnahan_starling(phi_1, phi_2, d_1, d_2):
+    """Carnahan-Starling at total phi for every pair (seed default, seed Eq. 14)."""
+    g0 = carnahan_starling_g0(phi_1 + phi_2)
+    return g0, g0
+
+
+def _mansoori_pair(phi, xi, di, dj):
+    """Mansoori et al. (1971)/BMCSL g0_ij with xi = sum phi_k/d_k [m^-1] (MFIX rdf_mod.f:376-401)."""
+    h = di * dj / (di + dj)
+    eps = 1.0 - phi
+    return 1.0 / eps + 3.0 * h * xi / eps**2 + 2.0 * (h * xi) ** 2 / eps**3
+
+
+@closure("radial")
+def mansoori(phi_1, phi_2, d_1, d_2):
+    """Mansoori et al. (1971) / BMCSL polydisperse pair g0; equals Carnahan-Starling for one size."""
+    phi = phi_1 + phi_2
+    xi = phi_1 / d_1 + phi_2 / d_2
+    return _mansoori_pair(phi, xi, d_1, d_1), _mansoori_pair(phi, xi, d_1, d_2)
+
+
+@closure("radial")
+def lebowitz(phi_1, phi_2, d_1, d_2):
+    """Lebowitz (1964) pair g0 = 1/eps_g + 3 xi d_i d_j / (eps_g^2 (d_i + d_j)) (MFIX rdf_mod.f:338)."""
+    eps = 1.0 - (phi_1 + phi_2)
+    xi = phi_1 / d_1 + phi_2 / d_2
+
+    def pair(di, dj):
+        return 1.0 / eps + 3.0 * xi * di * dj / (eps**2 * (di + dj))
+
+    return pair(d_1, d_1), pair(d_1, d_2)
