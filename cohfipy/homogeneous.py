@@ -57,7 +57,7 @@ class HomogeneousODE:
         ph = self.physics
         n_1, n_2 = z[0] * self.n_ref, z[1] * self.n_ref
         phi_1, phi_2 = n_1 * ph.v_1, n_2 * ph.v_2
-        eps_g = 1.0 - phi_1 - phi_2
+        eps_g = 1.0 - self.phi
         m_1, m_2, m_g = z[2] * self.m_ref, z[3] * self.m_ref, z[4] * self.m_ref
         u_1 = m_1 / (ph.rho_s * phi_1)
         floor = _PHI_FLOOR * self.phi
@@ -67,7 +67,7 @@ class HomogeneousODE:
 
     def sources(self, z):
         n_1, n_2, u_1, u_2, u_g, theta = self.unpack(z)
-        return self.physics.sources(n_1, n_2, u_1, u_2, u_g, theta, self.G), theta
+        return self.physics.sources(n_1, n_2, u_1, u_2, u_g, theta, self.G, phi=self.phi), theta
 
     def __call__(self, t, z):
         src, theta = self.sources(z)

@@ -91,11 +91,15 @@ class Physics:
         rho_g = self.gas.rho if self.gas is not None else 0.0
         return (self.rho_s * phi_mean + rho_g * (1.0 - phi_mean)) * G_ACCEL
 
-    def local(self, n_1, n_2, theta, slip_1, slip_2, slip_12) -> Local:
+    def local(self, n_1, n_2, theta, slip_1, slip_2, slip_12, *, phi=None) -> Local:
         """Local closures at number densities n_i [m^-3], theta [m^2 s^-2] and slip magnitudes
-        |u_g - u_1|, |u_g - u_2|, |u_1 - u_2| [m s^-1]."""
+        |u_g - u_1|, |u_g - u_2|, |u_1 - u_2| [m s^-1].
+
+        ``phi``: the total solid fraction when the caller knows it exactly (the homogeneous scene,
+        where n_1 + 2 n_2 is invariant); otherwise phi_1 + phi_2. This matters at phi = 0.01 exactly
+        (Case I), where Koch-Hill-Benyahia drag jumps by 10 % and round-off would flip it."""
         phi_1, phi_2 = n_1 * self.v_1, n_2 * self.v_2
-        phi = phi_1 + phi_2
+        phi = phi_1 + phi_2 if phi is None else phi + 0.0 * phi_1
         g0_11, g0_12 = self.radial(phi_1, phi_2, self.d_1, self.d_2)
         coh = self.cohesion_model(theta, self.v_a_crit, self.v_b_crit, self.e_int)
         n_11, n_12 = collision_rates(n_1, n_2, self.d_1, self.d_12, g0_11, g0_12, theta,
@@ -113,10 +117,10 @@ class Physics:
         return Local(phi_1, phi_2, phi, 1.0 - phi, g0_11, g0_12, coh.s_agg, coh.s_brk, coh.e_eff,
                      n_11, n_12, n_11 * coh.s_agg, n_12 * coh.s_brk, beta_1, beta_2, k_21, kin, j_gas)
 
-    def sources(self, n_1, n_2, u_1, u_2, u_g, theta, G) -> Sources:
+    def sources(self, n_1, n_2, u_1, u_2, u_g, theta, G, *, phi=None) -> Sources:
         """Gradient-free sources of MODEL.md s2 at vertical velocities u_i [m s^-1] and the mean
         pressure gradient G [Pa m^-1] (the homogeneous scene is exactly these)."""
-        loc = self.local(n_1, n_2, theta, np.abs(u_g - u_1), np.abs(u_g - u_2), np.abs(u_1 - u_2))
+        loc = self.local(n_1, n_2, theta, np.abs(u_g - u_1), np.abs(u_g - u_2), np.abs(u_1 - u_2), phi=phi)
         g = G_ACCEL
         drag_1, drag_2 = loc.beta_1 * (u_g - u_1), loc.beta_2 * (u_g - u_2)
         f_21 = loc.k_21 * (u_2 - u_1)                                  # on singlets (seed Eq. 20)

@@ -1,0 +1,91 @@
+"""Declarative model scripts: a Python file that defines ``scene`` (and, for sweeps, ``sweep``).
+
+A model script is ordinary Python; it is executed with ``__file__`` set, and relative paths given
+to :func:`load_model` inside it resolve against the script's own folder, so one model can build on
+another (``base = cf.load_model("riser.py").scene``).
+"""
+from __future__ import annotations
+
+import itertools
+import os
+import runpy
+from dataclasses import dataclass, field
+from typing import Optional
+
+from .errors import InputError
+from .params import Scene, replace_dotted
+
+_loading: list[str] = []   # folders of the model scripts being loaded (innermost last)
+
+
+@dataclass(frozen=True)
+class Figure:
+    """One figure of a sweep: ``y`` against the sweep's ``x`` for the rows matching ``where``."""
+
+    name: str                 #: file stem, e.g. "fig2a"
+    y: str                    #: a result key, e.g. "agglomerate_fraction"
+    where: dict = field(default_factory=dict)   #: {dotted key: value} filter
+    title: str = ""
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parameter sweep: the cartesian product of ``grid`` applied to the model's scene."""
+
+    grid: dict                #: {dotted key: [values]}
+    x: str                    #: abscissa of the figures (a key of ``grid``)
+    figures: tuple = ()       #: :class:`Figure` s to draw
+    name: str = "sweep"
+
+    def __post_init__(self):
+        if not self.grid or any(len(v) == 0 for v in self.grid.values()):
+            raise InputError("sweep.grid", self.grid, "must map each dotted key to a non-empty list")
+        if self.x not in self.grid:
+            raise InputError("sweep.x", self.x, f"must be one of the grid keys {list(self.grid)}")
+        object.__setattr__(self, "figures", tuple(self.figures))
+
+    def points(self) -> list[dict]:
+        """Every combination, as {dotted key: value}, in grid order."""
+        keys = list(self.grid)
+        return [dict(zip(keys, combo)) for combo in itertools.product(*(self.grid[k] for k in keys))]
+
+    def scenes(self, base: Scene) -> list[tuple[dict, Scene]]:
+        """(point, scene) for every point; every scene is validated before any is run."""
+        out = []
+        for point in self.points():
+            scene = base
+            for key, value in point.items():
+                scene = replace_dotted(scene, key, value)
+            out.append((point, scene))
+        return out
+
+
+@dataclass(frozen=True)
+class ModelScript:
+    path: str
+    scene: Scene
+    sweep: Optional[Sweep]
+    namespace: dict
+
+
+def load_model(path: str) -> ModelScript:
+    """Execute a model script and return its ``scene`` (required) and ``sweep`` (optional)."""
+    if not os.path.isabs(path) and _loading:
+        candidate = os.path.join(_loading[-1], path)
+        if os.path.exists(candidate):
+            path = candidate
+    if not os.path.isfile(path):
+        raise InputError("MODEL", path, "no such model file (a Python script defining 'scene')")
+    path = os.path.abspath(path)
+    _loading.append(os.path.dirname(path))
+    try:
+        namespace = runpy.run_path(path, run_name="cohfipy_model")
+    finally:
+        _loading.pop()
+    scene = namespace.get("scene")
+    if not isinstance(scene, Scene):
+        raise InputError("MODEL", path, "must define 'scene = cohfipy.Scene(...)'")
+    sweep = namespace.get("sweep")
+    if sweep is not None and not isinstance(sweep, Sweep):
+        raise InputError("MODEL", path, "'sweep' must be a cohfipy.Sweep")
+    return ModelScript(path, scene, sweep, namespace)
