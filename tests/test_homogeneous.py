@@ -1,0 +1,139 @@
+"""Verification of the homogeneous (0-D) scene: analytic limits, invariants, steady balances."""
+import dataclasses
+
+import numpy as np
+import pytest
+
+import cohfipy as cf
+from cohfipy import homogeneous
+from cohfipy.closures.kinetic import cooling_rate
+from cohfipy.closures.radial import carnahan_starling_g0
+from cohfipy.params import G_ACCEL
+from cohfipy.physics import Physics
+
+TIGHT = cf.Numerics(rtol=1e-9, samples=201)
+
+
+@pytest.fixture(scope="module")
+def riser():
+    """The paper's riser at phi = 0.01, v_a,crit = 0.34 cm/s, integrated tightly."""
+    return homogeneous.run(cf.Scene(numerics=TIGHT))
+
+
+@pytest.mark.parametrize("e_int", [0.97, 0.8])
+def test_haff_law(e_int):
+    """Non-cohesive granular gas: theta = theta0 / (1 + zeta0(theta0) t / 2)^2 (Haff 1983)."""
+    phi, theta0, d = 0.1, 1e-3, 64e-6
+    scene = cf.Scene(gas=None, particles=cf.Particles(e_int=e_int), cohesion=cf.Cohesion(v_a_crit=0.0),
+                     solids_fraction=phi, theta0=theta0, end_time=1.0, numerics=TIGHT)
+    res = homogeneous.run(scene)
+    zeta0 = cooling_rate(phi, theta0, d, e_int, carnahan_starling_g0(phi))
+    exact = theta0 / (1.0 + 0.5 * zeta0 * res.time) ** 2
+    # rtol = 1e-9 per step accumulates to well below 1e-6 over the run
+    np.testing.assert_allclose(res.series["theta"], exact, rtol=1e-6, atol=0)
+    assert exact[-1] < 0.05 * theta0   # theta falls ~100-fold: real cooling, not a flat line
+    assert np.all(res.series["agglomerate_fraction"] == 0.0)
+
+
+def test_particle_volume_and_momentum_conserved(riser):
+    # n1 + 2 n2 and the mixture momentum are linear invariants of the integrator: round-off only
+    assert np.max(np.abs(riser.series["particle_volume"] - 1.0)) < 1e-12
+    scale = 2500.0 * 0.01 * 1.0   # rho_s phi x 1 m/s [kg m^-2 s^-1]
+    assert np.max(np.abs(riser.series["mixture_momentum"])) < 1e-12 * scale
+    assert riser.series["agglomerate_fraction"][-1] > 0.05   # while real exchange happened
+
+
+def test_steady_force_balance(riser):
+    """At steady state the drag on the solids carries their buoyant weight:
+    beta_1 slip_1 + beta_2 slip_2 = phi eps_g (rho_s - rho_g) g."""
+    assert riser.report["steady"]
+    s = riser.series
+    drag = s["beta_1"][-1] * s["slip_singlet"][-1] + s["beta_2"][-1] * s["slip_doublet"][-1]
+    weight = 0.01 * 0.99 * (2500.0 - 0.97) * G_ACCEL
+    assert drag == pytest.approx(weight, rel=1e-6, abs=0)   # steady to ~1e-8 (report)
+
+
+def test_steady_population_and_energy_balances(riser):
+    """R_agg = R_brk and K21 |u1-u2|^2 = (3/2) rho_s phi theta zeta0 + J_gas at the end state."""
+    scene = riser.scene
+    phys = Physics(scene)
+    s = riser.series
+    n1, n2, th = s["n_1"][-1], s["n_2"][-1], s["theta"][-1]
+    u1, u2, ug = s["u_1"][-1], s["u_2"][-1], s["u_g"][-1]
+    G = phys.mean_pressure_gradient(scene.solids_fraction)
+    src = phys.sources(n1, n2, u1, u2, ug, th, G, phi=scene.solids_fraction)
+    loc = src.local
+    assert loc.r_agg == pytest.approx(loc.r_brk, rel=1e-6, abs=0)
+    gain = loc.k_21 * (u1 - u2) ** 2
+    loss = 1.5 * 2500.0 * 0.01 * th * loc.kinetic.zeta0 + loc.j_gas
+    assert gain == pytest.approx(loss, rel=1e-6, abs=0)
+    assert loc.j_gas > 0.1 * gain   # the gas damping matters in this balance (gidaspow default)
+
+
+def test_lab_frame(riser):
+    assert riser.series["u_g"][-1] == pytest.approx(0.515, rel=1e-12)
+    sup = homogeneous.run(cf.apply_settings(cf.Scene(), ["options.gas_velocity_kind=superficial"]))
+    assert 0.99 * sup.report["u_g"] == pytest.approx(0.515, rel=1e-12)
+    # a frame shift moves every phase alike: slips are frame independent
+    assert sup.report["slip_singlet"] == pytest.approx(riser.report["slip_singlet"], rel=1e-5)
+    # J_s = rho_s (phi1 u1 + phi2 u2) in the lab frame
+    s = riser.series
+    v1 = s["n_1"][-1] * np.pi * 64e-6**3 / 6
+    v2 = 2 * s["n_2"][-1] * np.pi * 64e-6**3 / 6
+    assert riser.report["entrainment_rate"] == pytest.approx(2500 * (v1 * s["u_1"][-1] + v2 * s["u_2"][-1]), rel=1e-12)
+
+
+def test_non_cohesive_riser_makes_no_doublets():
+    res = homogeneous.run(cf.Scene(cohesion=cf.Cohesion(v_a_crit=0.0), end_time=0.5))
+    # no source of doublets at all: only Newton-iteration round-off (~1e-26 of n_ref) remains
+    assert np.max(res.series["agglomerate_fraction"]) < 1e-20
+    assert res.report["e_eff"] == pytest.approx(0.97, rel=1e-12)
+
+
+def test_converged_in_rtol(riser):
+    """The default tolerance reproduces the tight run (the default is what users get)."""
+    default = homogeneous.run(cf.Scene())
+    for key in ("agglomerate_fraction", "entrainment_rate", "theta"):
+        assert default.report[key] == pytest.approx(riser.report[key], rel=1e-4)
+
+
+def test_vectorised_rhs_matches_columns():
+    ode = homogeneous.HomogeneousODE(Physics(cf.Scene()), 0.01)
+    rng = np.random.default_rng(1)
+    z = np.array([[0.9, 0.05, 0.02, 0.001, -0.01, np.log(3e-5)]]).T * (1 + 0.1 * rng.random((6, 4)))
+    together = ode(0.0, z)
+    for j in range(4):
+        np.testing.assert_allclose(ode(0.0, z[:, j]), together[:, j], rtol=1e-14, atol=0)
+
+
+def _run(**sets):
+    return homogeneous.run(cf.apply_settings(cf.Scene(), sets)).report
+
+
+def test_options_move_results_in_documented_directions(riser):
+    base = riser.report
+    # seed-literal counts 1-1 collisions twice and 1-2 sqrt(2) times: more aggregation
+    assert _run(**{"options.collision_rates": "seed-literal"})["agglomerate_fraction"] > base["agglomerate_fraction"]
+    # without gas damping the granular temperature is higher, so fewer collisions stick
+    no_j = _run(**{"options.energy_exchange": "none"})
+    assert no_j["theta"] > base["theta"] and no_j["agglomerate_fraction"] < base["agglomerate_fraction"]
+    # the exact collision integral exchanges more singlet-doublet momentum than IA: hotter
+    assert _run(**{"closures.solids_drag": "shifted_maxwellian"})["theta"] > base["theta"]
+    # more cohesion, more agglomerates, less entrainment (seed Fig. 2)
+    more = _run(**{"cohesion.v_a_crit": 0.59e-2})
+    assert more["agglomerate_fraction"] > base["agglomerate_fraction"]
+    assert more["entrainment_rate"] < base["entrainment_rate"]
+
+
+def test_hamaker_drives_v_a_crit():
+    scene = cf.Scene(cohesion=cf.Cohesion(hamaker=1.0103e-19), end_time=0.2)
+    rep = homogeneous.run(scene).report
+    assert rep["v_a_crit"] == pytest.approx(0.34e-2, rel=1e-3)   # pinned in test_collision
+    assert rep["v_b_crit"] == pytest.approx(1.502 * rep["v_a_crit"], rel=1e-12)
+    assert rep["hamaker"] == 1.0103e-19
+
+
+def test_unsteady_run_is_flagged():
+    rep = homogeneous.run(cf.Scene(end_time=0.05)).report   # still in the transient
+    assert rep["steady"] is False
+    assert max(rep["relative_change_last_quarter"].values()) > 1e-3
