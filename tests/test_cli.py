@@ -1,0 +1,109 @@
+"""The command line as a user meets it: results, --set, sweeps, and one-line errors with status 2."""
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from cohfipy.cli import main
+
+RESULT_KEYS = ("agglomerate_fraction", "entrainment_rate", "theta", "slip_singlet", "slip_doublet",
+               "e_eff", "steady", "scene", "closures", "options")
+
+
+def test_run_json_to_stdout(models_dir, capsys):
+    assert main(["run", os.path.join(models_dir, "riser.py"), "--set", "end_time=0.5", "--json", "-"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    for key in RESULT_KEYS:
+        assert key in data
+    assert data["closures"]["drag"] == "koch_hill_benyahia"
+    assert data["closures"]["solids_drag"] == "iddir_arastoopour"
+    assert data["scene"]["end_time"] == 0.5
+
+
+def test_set_changes_the_scene(models_dir, capsys):
+    sets = ["solids_fraction=0.02", "cohesion.v_a_crit=0.0059", "particles.d=7e-5", "particles.rho=2400",
+            "particles.e_int=0.9", "gas.rho=1.1", "gas.mu=1.9e-5", "gas.velocity=0.6",
+            "options.energy_exchange=none", "options.collision_rates=seed-literal",
+            "closures.solids_drag=syamlal", "closures.drag=wen_yu", "end_time=0.2"]
+    args = ["run", os.path.join(models_dir, "riser.py"), "--json", "-"]
+    for s in sets:
+        args += ["--set", s]
+    assert main(args) == 0
+    data = json.loads(capsys.readouterr().out)
+    sc = data["scene"]
+    assert sc["solids_fraction"] == 0.02 and sc["cohesion"]["v_a_crit"] == 0.0059
+    assert sc["particles"] == dict(sc["particles"], d=7e-5, rho=2400.0, e_int=0.9)
+    assert sc["gas"] == {"rho": 1.1, "mu": 1.9e-5, "velocity": 0.6}
+    assert data["options"]["energy_exchange"] == "none" and data["options"]["collision_rates"] == "seed-literal"
+    assert data["closures"]["solids_drag"] == "syamlal" and data["closures"]["drag"] == "wen_yu"
+    assert data["closures"]["exchange"] == "none"
+
+
+@pytest.mark.parametrize("args, names", [
+    (["--set", "particles.d=-1"], "particles.d"),
+    (["--set", "particles.rho=0"], "particles.rho"),
+    (["--set", "gas.velocity=-0.5"], "gas.velocity"),
+    (["--set", "solids_fraction=0.7"], "solids_fraction"),
+    (["--set", "solids_fraction=0"], "solids_fraction"),
+    (["--set", "particles.e_int=1.5"], "particles.e_int"),
+    (["--set", "particles.e_int=0"], "particles.e_int"),
+    (["--set", "closures.drag=nosuchdrag"], "koch_hill_benyahia"),   # lists the known names
+    (["--set", "closures.solids_drag=foo"], "iddir_arastoopour"),
+    (["--set", "options.collision_rates=twice"], "options.collision_rates"),
+    (["--set", "cohesion.v_a_crit=abc"], "cohesion.v_a_crit"),
+    (["--set", "noequals"], "KEY=VALUE"),
+    (["--set", "particles.colour=red"], "particles.colour"),
+])
+def test_bad_input_one_line_exit_2_nothing_written(models_dir, tmp_path, args, names):
+    out = tmp_path / "result.json"
+    proc = subprocess.run([sys.executable, "-m", "cohfipy.cli", "run", os.path.join(models_dir, "riser.py"),
+                           *args, "--json", str(out)], capture_output=True, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in proc.stderr
+    assert names in lines[0]
+    assert not out.exists()
+
+
+def test_missing_model_file(tmp_path, capsys):
+    assert main(["run", str(tmp_path / "nope.py")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "nope.py" in err[0]
+
+
+def test_unknown_option_is_one_line(capsys, models_dir):
+    assert main(["run", os.path.join(models_dir, "riser.py"), "--bogus"]) == 2
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+def test_closures_lists_every_kind(capsys):
+    assert main(["closures"]) == 0
+    out = capsys.readouterr().out
+    for kind in ("drag", "radial", "kinetic", "solids_drag", "cohesion", "exchange"):
+        assert f"{kind}  (default:" in out
+    assert "koch_hill_benyahia" in out and "iddir_arastoopour" in out
+
+
+def test_sweep_writes_tables_and_figures(models_dir, tmp_path, capsys):
+    out = tmp_path / "case1"
+    assert main(["sweep", os.path.join(models_dir, "case1.py"), "--out", str(out), "--no-progress",
+                 "--set", "end_time=0.5", "--jobs", "2"]) == 0
+    rows = json.loads((out / "case1.json").read_text())["rows"]
+    assert [r["cohesion.v_a_crit"] for r in rows] == [0.22e-2, 0.34e-2, 0.45e-2, 0.59e-2]
+    assert (out / "case1.csv").read_text().count("\n") == 5
+    for fig in ("fig2a", "fig2b"):
+        assert (out / f"{fig}.png").stat().st_size > 5000
+
+
+def test_sweep_needs_a_sweep(models_dir, capsys):
+    assert main(["sweep", os.path.join(models_dir, "riser.py")]) == 2
+    assert "sweep" in capsys.readouterr().err
+
+
+def test_vcrit_subcommand(capsys):
+    assert main(["vcrit", "--hamaker", "1.0103e-19", "--json", "-"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["v_a_crit"] == pytest.approx(0.34e-2, rel=1e-3)
+    assert main(["vcrit", "--hamaker=-1e-19"]) == 2
