@@ -42,61 +42,90 @@ class HomogeneousResult:
 
 
 class HomogeneousODE:
-    """Right-hand side of the 0-D balances on the scaled state z (vectorised over columns)."""
+    """Right-hand side of the 0-D balances of k scenes at once on the scaled state z.
 
-    def __init__(self, physics: Physics, phi: float):
+    z has 6 k entries laid out component-major, (n_1, n_2, M_1, M_2, M_g, ln theta) x k scenes;
+    the call is vectorised over extra columns (z of shape (6 k, m)), as solve_ivp's
+    finite-difference Jacobian wants. ``physics`` is one scene's Physics (k = 1) or a
+    :meth:`Physics.stacked` batch whose constants are (k, 1) columns.
+    """
+
+    def __init__(self, physics: Physics, phi):
         self.physics = physics
-        self.phi = phi
-        self.n_ref = phi / physics.v_1                 # singlet-equivalent density [m^-3]
-        self.m_ref = physics.rho_s * phi               # momentum per (m/s) [kg m^-3]
-        self.G = physics.mean_pressure_gradient(phi)
-        self.rho_g = physics.gas.rho if physics.gas is not None else 0.0
+        self.k = np.size(phi)
+        self.phi = np.reshape(np.asarray(phi, dtype=float), (self.k, 1)) if self.k > 1 else float(phi)
+        self.n_ref = self.phi / physics.v_1                 # singlet-equivalent density [m^-3]
+        self.m_ref = physics.rho_s * self.phi               # momentum per (m/s) [kg m^-3]
+        self.G = physics.mean_pressure_gradient(self.phi)
+
+    def _split(self, z):
+        return np.reshape(z, (6, self.k, -1))
 
     def unpack(self, z):
-        """Physical state (n_1, n_2, u_1, u_2, u_g, theta) from the scaled state z."""
-        ph = self.physics
+        """Physical state (n_1, n_2, u_1, u_2, u_g, theta), each of shape (k, m)."""
+        ph, z = self.physics, self._split(z)
         n_1, n_2 = z[0] * self.n_ref, z[1] * self.n_ref
         phi_1, phi_2 = n_1 * ph.v_1, n_2 * ph.v_2
-        eps_g = 1.0 - self.phi
         m_1, m_2, m_g = z[2] * self.m_ref, z[3] * self.m_ref, z[4] * self.m_ref
         u_1 = m_1 / (ph.rho_s * phi_1)
         floor = _PHI_FLOOR * self.phi
         u_2 = (m_2 + ph.rho_s * floor * u_1) / (ph.rho_s * (phi_2 + floor))
-        u_g = m_g / (self.rho_g * eps_g) if self.rho_g > 0 else 0.0 * u_1
+        u_g = m_g / (ph.rho_g * (1.0 - self.phi)) if ph.has_gas else 0.0 * u_1
         return n_1, n_2, u_1, u_2, u_g, np.exp(z[5])
 
-    def sources(self, z):
+    def sources(self, z, *, transport=False):
         n_1, n_2, u_1, u_2, u_g, theta = self.unpack(z)
-        return self.physics.sources(n_1, n_2, u_1, u_2, u_g, theta, self.G, phi=self.phi), theta
+        src = self.physics.sources(n_1, n_2, u_1, u_2, u_g, theta, self.G,
+                                   phi=self.phi + 0.0 * n_1, transport=transport)
+        return src, theta
 
     def __call__(self, t, z):
         src, theta = self.sources(z)
         # (3/2) rho_s phi dtheta/dt = energy source (phi is constant in 0-D)
-        phi = src.local.phi
-        dlntheta = src.energy / (1.5 * self.physics.rho_s * phi * theta)
-        return np.array([src.n_1 / self.n_ref, src.n_2 / self.n_ref, src.mom_1 / self.m_ref,
-                         src.mom_2 / self.m_ref, src.mom_g / self.m_ref, dlntheta])
+        dlntheta = src.energy / (1.5 * self.physics.rho_s * self.phi * theta)
+        out = np.stack([src.n_1 / self.n_ref, src.n_2 / self.n_ref, src.mom_1 / self.m_ref,
+                        src.mom_2 / self.m_ref, src.mom_g / self.m_ref, dlntheta])
+        return out.reshape(z.shape)
 
     def initial(self, theta0):
-        return np.array([1.0, 0.0, 0.0, 0.0, 0.0, np.log(theta0)])
+        theta0 = np.broadcast_to(np.asarray(theta0, dtype=float), (self.k,))
+        zeros = np.zeros(self.k)
+        return np.concatenate([zeros + 1.0, zeros, zeros, zeros, zeros, np.log(theta0)])
+
+    def jac_sparsity(self):
+        """Scenes are independent: 6 x 6 dense blocks, one per scene (6 groups of columns)."""
+        from scipy.sparse import csr_matrix, eye, kron
+
+        return csr_matrix(kron(np.ones((6, 6)), eye(self.k)))
 
 
-def _series(ode: HomogeneousODE, scene: Scene, z: np.ndarray) -> dict:
-    """Reported quantities over time (z has shape (6, nt)); velocities in the lab frame."""
+def _series(ode: HomogeneousODE, scenes, z: np.ndarray) -> list:
+    """Reported quantities over time for each scene (z: (6 k, nt)); velocities in the lab frame."""
     src, theta = ode.sources(z)
     n_1, n_2, u_1, u_2, u_g, _ = ode.unpack(z)
     loc = src.local
-    out = dict(n_1=n_1, n_2=n_2, theta=theta, agglomerate_fraction=agglomerate_fraction(n_1, n_2),
-               e_eff=loc.e_eff, s_agg=loc.s_agg, s_brk=loc.s_brk, k_21=loc.k_21,
-               beta_1=loc.beta_1, beta_2=loc.beta_2)
-    if scene.gas is not None:
-        c = lab_frame_shift(u_g, loc.eps_g, scene.gas.velocity, scene.options.gas_velocity_kind)
-        out.update(u_1=u_1 + c, u_2=u_2 + c, u_g=u_g + c, slip_singlet=u_g - u_1, slip_doublet=u_g - u_2,
-                   entrainment_rate=ode.physics.rho_s * (loc.phi_1 * (u_1 + c) + loc.phi_2 * (u_2 + c)))
-    else:
-        out.update(u_1=u_1, u_2=u_2)
-    out["mixture_momentum"] = (z[2] + z[3] + z[4]) * ode.m_ref   # zero-momentum frame: stays 0
-    out["particle_volume"] = (z[0] + 2.0 * z[1])                  # (n_1 + 2 n_2)/n_ref: stays 1
+    zs = ode._split(z)
+    m_ref = np.broadcast_to(ode.m_ref, (ode.k, 1))
+    every = dict(n_1=n_1, n_2=n_2, theta=theta, agglomerate_fraction=agglomerate_fraction(n_1, n_2),
+                 e_eff=loc.e_eff, s_agg=loc.s_agg, s_brk=loc.s_brk, k_21=loc.k_21,
+                 beta_1=loc.beta_1, beta_2=loc.beta_2, u_1=u_1, u_2=u_2, u_g=u_g,
+                 phi_1=loc.phi_1, phi_2=loc.phi_2,
+                 mixture_momentum=(zs[2] + zs[3] + zs[4]) * m_ref,   # zero-momentum frame: stays 0
+                 particle_volume=zs[0] + 2.0 * zs[1])                # (n_1 + 2 n_2)/n_ref: stays 1
+    out = []
+    for i, scene in enumerate(scenes):
+        s = {key: np.broadcast_to(val, (ode.k, z.shape[-1]))[i].copy() for key, val in every.items()}
+        phi_1, phi_2 = s.pop("phi_1"), s.pop("phi_2")
+        if scene.gas is not None:
+            c = lab_frame_shift(s["u_g"], 1.0 - scene.solids_fraction, scene.gas.velocity,
+                                scene.options.gas_velocity_kind)
+            slip_1, slip_2 = s["u_g"] - s["u_1"], s["u_g"] - s["u_2"]
+            s.update(u_1=s["u_1"] + c, u_2=s["u_2"] + c, u_g=s["u_g"] + c,
+                     slip_singlet=slip_1, slip_doublet=slip_2)
+            s["entrainment_rate"] = scene.particles.rho * (phi_1 * s["u_1"] + phi_2 * s["u_2"])
+        else:
+            del s["u_g"]
+        out.append(s)
     return out
 
 
@@ -118,30 +147,54 @@ def steadiness(t, series, tolerance):
 
 def run(scene: Scene) -> HomogeneousResult:
     """Integrate the homogeneous scene from the paper's initial state to ``scene.end_time``."""
+    return run_batch([scene])[0]
+
+
+def batch_key(scene: Scene):
+    """Scenes with equal keys can share one vectorised integration (:func:`run_batch`)."""
+    return (tuple(sorted(scene.all_closures.items())), scene.options, scene.gas is None,
+            scene.end_time, scene.numerics)
+
+
+def run_batch(scenes: list) -> list:
+    """Integrate k scenes that differ only in numbers (materials, cohesion, phi, theta0) as one
+    vectorised stiff system with a block-diagonal Jacobian: a sweep costs little more than one
+    scene. The common step size is set by the hardest scene, so each result matches its own run
+    to the integrator's tolerance. Returns one :class:`HomogeneousResult` per scene."""
     start = time.perf_counter()
-    physics = Physics(scene)
-    ode = HomogeneousODE(physics, scene.solids_fraction)
-    t_eval = np.linspace(0.0, scene.end_time, scene.numerics.samples)
-    rtol = scene.numerics.rtol
-    sol = solve_ivp(ode, (0.0, scene.end_time), ode.initial(scene.theta0), method=scene.numerics.method,
-                    t_eval=t_eval, rtol=rtol, atol=rtol * 1e-3, vectorized=True)
+    if len({batch_key(s) for s in scenes}) != 1:
+        raise ValueError("run_batch: scenes differ in closures, options, gas, end_time or numerics")
+    first = scenes[0]
+    physics = [Physics(s) for s in scenes]
+    batch = physics[0] if len(scenes) == 1 else Physics.stacked(physics)
+    ode = HomogeneousODE(batch, np.array([s.solids_fraction for s in scenes]) if len(scenes) > 1
+                         else first.solids_fraction)
+    t_eval = np.linspace(0.0, first.end_time, first.numerics.samples)
+    rtol = first.numerics.rtol
+    sparsity = ode.jac_sparsity() if len(scenes) > 1 and first.numerics.method != "LSODA" else None
+    sol = solve_ivp(ode, (0.0, first.end_time), ode.initial([s.theta0 for s in scenes]),
+                    method=first.numerics.method, t_eval=t_eval, rtol=rtol, atol=rtol * 1e-3,
+                    vectorized=True, jac_sparsity=sparsity)
     if sol.status != 0:
         raise RunError(f"homogeneous integrator stopped at t = {sol.t[-1] if sol.t.size else 0.0:.6g} s: "
                        f"{sol.message}")
-    series = _series(ode, scene, sol.y)
-    steady, changes = steadiness(sol.t, series, scene.options.steady_tolerance)
-    final = {k: float(v[-1]) for k, v in series.items()}
-    report = dict(scene_kind="homogeneous", name=scene.name, solids_fraction=scene.solids_fraction,
-                  v_a_crit=physics.v_a_crit, v_b_crit=physics.v_b_crit,
-                  agglomerate_fraction=final["agglomerate_fraction"], theta=final["theta"],
-                  e_eff=final["e_eff"], s_agg=final["s_agg"], s_brk=final["s_brk"],
-                  steady=bool(steady), relative_change_last_quarter=changes,
-                  end_time=scene.end_time)
-    if physics.cohesion.hamaker is not None:
-        report["hamaker"] = physics.cohesion.hamaker
-    for key in ("entrainment_rate", "slip_singlet", "slip_doublet", "u_1", "u_2", "u_g"):
-        if key in final:
-            report[key] = final[key]
-    stats = dict(nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu),
-                 wall_time=time.perf_counter() - start)
-    return HomogeneousResult(scene, sol.t, series, report, stats)
+    wall = time.perf_counter() - start
+    results = []
+    for scene, phys, series in zip(scenes, physics, _series(ode, scenes, sol.y)):
+        steady, changes = steadiness(sol.t, series, scene.options.steady_tolerance)
+        final = {k: float(v[-1]) for k, v in series.items()}
+        report = dict(scene_kind="homogeneous", name=scene.name, solids_fraction=scene.solids_fraction,
+                      v_a_crit=phys.v_a_crit, v_b_crit=phys.v_b_crit,
+                      agglomerate_fraction=final["agglomerate_fraction"], theta=final["theta"],
+                      e_eff=final["e_eff"], s_agg=final["s_agg"], s_brk=final["s_brk"],
+                      steady=bool(steady), relative_change_last_quarter=changes,
+                      end_time=scene.end_time)
+        if phys.cohesion.hamaker is not None:
+            report["hamaker"] = phys.cohesion.hamaker
+        for key in ("entrainment_rate", "slip_singlet", "slip_doublet", "u_1", "u_2", "u_g"):
+            if key in final:
+                report[key] = final[key]
+        stats = dict(nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu), wall_time=wall,
+                     batch_size=len(scenes))
+        results.append(HomogeneousResult(scene, sol.t, series, report, stats))
+    return results

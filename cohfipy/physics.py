@@ -7,7 +7,9 @@ of any (common, broadcastable) shape; nothing here knows about meshes. Index 1 =
 """
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 
@@ -40,8 +42,9 @@ class Local:
     beta_1: np.ndarray     # gas-solid drag coefficients [kg m^-3 s^-1]
     beta_2: np.ndarray
     k_21: np.ndarray       # singlet-doublet drag coefficient [kg m^-3 s^-1]
-    kinetic: KineticCoefficients  # Garzo-Dufty coefficients at total phi, d_1, <e_eff>
+    zeta0: np.ndarray      # zeroth-order cooling rate [s^-1]
     j_gas: np.ndarray      # gas-solid fluctuation exchange [W m^-3]
+    kinetic: Optional[KineticCoefficients]  # Garzo-Dufty set at total phi, d_1, <e_eff> (transport=True)
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,9 @@ class Physics:
         self.v_a_crit = c.v_a_crit
         self.v_b_crit = c.v_b_crit
         self.gas = scene.gas
+        self.has_gas = scene.gas is not None
+        self.rho_g = scene.gas.rho if self.has_gas else 0.0      # [kg m^-3]
+        self.mu_g = scene.gas.mu if self.has_gas else 0.0        # [Pa s]
         names = scene.all_closures
         self.drag = registry.get("drag", names["drag"])
         self.radial = registry.get("radial", names["radial"])
@@ -88,13 +94,35 @@ class Physics:
     # ------------------------------------------------------------------------------------------
     def mean_pressure_gradient(self, phi_mean) -> float:
         """G = (rho_s <phi> + rho_g <eps_g>) |g| [Pa m^-1], the imposed mean pressure gradient."""
-        rho_g = self.gas.rho if self.gas is not None else 0.0
-        return (self.rho_s * phi_mean + rho_g * (1.0 - phi_mean)) * G_ACCEL
+        return (self.rho_s * phi_mean + self.rho_g * (1.0 - phi_mean)) * G_ACCEL
 
-    def local(self, n_1, n_2, theta, slip_1, slip_2, slip_12, *, phi=None) -> Local:
+    # numeric constants that may differ between the scenes of a batch (see :meth:`stacked`)
+    BATCHABLE = ("d_1", "d_2", "d_12", "v_1", "v_2", "m_1", "m_2", "rho_s", "e_int",
+                 "v_a_crit", "v_b_crit", "rho_g", "mu_g")
+
+    @classmethod
+    def stacked(cls, physics: list) -> "Physics":
+        """One Physics for k scenes that differ only in numbers: each constant becomes a (k, 1)
+        column, so states of shape (k, m) evaluate all k scenes at once (batched sweeps)."""
+        first = physics[0]
+        for other in physics[1:]:
+            if not first.batchable_with(other):
+                raise ValueError("scenes differ in closures, options or gas presence: not batchable")
+        out = copy.copy(first)
+        for name in cls.BATCHABLE:
+            setattr(out, name, np.array([getattr(p, name) for p in physics], dtype=float)[:, None])
+        return out
+
+    def batchable_with(self, other: "Physics") -> bool:
+        return (self.scene.all_closures == other.scene.all_closures and self.options == other.options
+                and self.has_gas == other.has_gas)
+
+    def local(self, n_1, n_2, theta, slip_1, slip_2, slip_12, *, phi=None, transport=True) -> Local:
         """Local closures at number densities n_i [m^-3], theta [m^2 s^-2] and slip magnitudes
         |u_g - u_1|, |u_g - u_2|, |u_1 - u_2| [m s^-1].
 
+        ``transport=False`` skips the Garzo-Dufty transport coefficients (only zeta0 is needed
+        without gradients) when the kinetic closure offers a ``cooling_rate`` fast path.
         ``phi``: the total solid fraction when the caller knows it exactly (the homogeneous scene,
         where n_1 + 2 n_2 is invariant); otherwise phi_1 + phi_2. This matters at phi = 0.01 exactly
         (Case I), where Koch-Hill-Benyahia drag jumps by 10 % and round-off would flip it."""
@@ -104,34 +132,41 @@ class Physics:
         coh = self.cohesion_model(theta, self.v_a_crit, self.v_b_crit, self.e_int)
         n_11, n_12 = collision_rates(n_1, n_2, self.d_1, self.d_12, g0_11, g0_12, theta,
                                      kind=self.options.collision_rates)
-        if self.gas is not None:
-            beta_1 = self.drag(phi, phi_1, slip_1, self.d_1, self.gas.rho, self.gas.mu)
-            beta_2 = self.drag(phi, phi_2, slip_2, self.d_2, self.gas.rho, self.gas.mu)
+        if self.has_gas:
+            beta_1 = self.drag(phi, phi_1, slip_1, self.d_1, self.rho_g, self.mu_g)
+            beta_2 = self.drag(phi, phi_2, slip_2, self.d_2, self.rho_g, self.mu_g)
         else:
             beta_1 = beta_2 = np.zeros_like(phi)
         k_21 = self.solids_drag(n_1, n_2, self.m_1, self.m_2, self.d_12, g0_12, coh.e_eff, theta, slip_12)
         # the monodisperse Garzo-Dufty closures at total phi, d_1 and <e_eff> (MODEL.md s2)
-        kin = self.kinetic(phi, theta, self.d_1, self.rho_s, coh.e_eff, carnahan_starling_g0(phi),
-                           carnahan_starling_derivative(phi), chi_derivative=self.options.chi_derivative)
+        g0 = carnahan_starling_g0(phi)
+        fast = getattr(self.kinetic, "cooling_rate", None)
+        if transport or fast is None:
+            kin = self.kinetic(phi, theta, self.d_1, self.rho_s, coh.e_eff, g0,
+                               carnahan_starling_derivative(phi), chi_derivative=self.options.chi_derivative)
+            zeta0 = kin.zeta0
+        else:
+            kin, zeta0 = None, fast(phi, theta, self.d_1, coh.e_eff, g0)
         j_gas = self.exchange(beta_1, beta_2, theta)
         return Local(phi_1, phi_2, phi, 1.0 - phi, g0_11, g0_12, coh.s_agg, coh.s_brk, coh.e_eff,
-                     n_11, n_12, n_11 * coh.s_agg, n_12 * coh.s_brk, beta_1, beta_2, k_21, kin, j_gas)
+                     n_11, n_12, n_11 * coh.s_agg, n_12 * coh.s_brk, beta_1, beta_2, k_21, zeta0, j_gas, kin)
 
-    def sources(self, n_1, n_2, u_1, u_2, u_g, theta, G, *, phi=None) -> Sources:
+    def sources(self, n_1, n_2, u_1, u_2, u_g, theta, G, *, phi=None, transport=True) -> Sources:
         """Gradient-free sources of MODEL.md s2 at vertical velocities u_i [m s^-1] and the mean
         pressure gradient G [Pa m^-1] (the homogeneous scene is exactly these)."""
-        loc = self.local(n_1, n_2, theta, np.abs(u_g - u_1), np.abs(u_g - u_2), np.abs(u_1 - u_2), phi=phi)
+        loc = self.local(n_1, n_2, theta, np.abs(u_g - u_1), np.abs(u_g - u_2), np.abs(u_1 - u_2), phi=phi,
+                         transport=transport)
         g = G_ACCEL
         drag_1, drag_2 = loc.beta_1 * (u_g - u_1), loc.beta_2 * (u_g - u_2)
         f_21 = loc.k_21 * (u_2 - u_1)                                  # on singlets (seed Eq. 20)
         transfer = 2.0 * self.m_1 * (loc.r_brk * u_2 - loc.r_agg * u_1)  # mass 2 m_1 = m_2 carries u
         mom_1 = loc.phi_1 * G - self.rho_s * loc.phi_1 * g + drag_1 + f_21 + transfer
         mom_2 = loc.phi_2 * G - self.rho_s * loc.phi_2 * g + drag_2 - f_21 - transfer
-        if self.gas is not None:
-            mom_g = loc.eps_g * G - loc.eps_g * self.gas.rho * g - drag_1 - drag_2
+        if self.has_gas:
+            mom_g = loc.eps_g * G - loc.eps_g * self.rho_g * g - drag_1 - drag_2
         else:
             mom_g = np.zeros_like(mom_1)
-        energy = (-1.5 * self.rho_s * loc.phi * theta * loc.kinetic.zeta0
+        energy = (-1.5 * self.rho_s * loc.phi * theta * loc.zeta0
                   + loc.k_21 * (u_1 - u_2) ** 2 - loc.j_gas)
         return Sources(-2.0 * loc.r_agg + 2.0 * loc.r_brk, loc.r_agg - loc.r_brk,
                        mom_1, mom_2, mom_g, energy, loc)

@@ -25,3 +25,30 @@ def run_report(args) -> dict:
     point, scene, kind = args
     result = run_scene(scene, kind)
     return {**point, **result.report, "stats": result.stats}
+
+
+def run_reports(chunk) -> list:
+    """Picklable worker for sweeps: a list of (point, scene, kind) sharing one batch key, run as
+    one vectorised homogeneous integration -> one row per point."""
+    from . import homogeneous
+
+    if len(chunk) == 1:
+        return [run_report(chunk[0])]
+    results = homogeneous.run_batch([scene for _, scene, _ in chunk])
+    return [{**point, **res.report, "stats": res.stats} for (point, _, _), res in zip(chunk, results)]
+
+
+def batches(tasks, parts: int) -> list:
+    """Group sweep tasks into chunks that can share one vectorised integration, split into about
+    ``parts`` chunks in all (one per worker). Returns lists of task indices."""
+    from .homogeneous import batch_key
+
+    groups: dict = {}
+    for i, (_, scene, kind) in enumerate(tasks):
+        key = batch_key(scene) if kind == "homogeneous" else ("single", i)
+        groups.setdefault(key, []).append(i)
+    chunks = []
+    for members in groups.values():
+        n = max(1, min(len(members), round(parts * len(members) / len(tasks))))
+        chunks += [members[j::n] for j in range(n)]
+    return chunks

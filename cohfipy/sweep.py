@@ -10,17 +10,19 @@ from . import io, plots
 from .errors import InputError, RunError
 from .model import Sweep
 from .params import Scene
-from .scenes import SCENE_KINDS, run_report
+from .scenes import SCENE_KINDS, batches, run_reports
 
 
 def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=None,
-              progress=True, executor=None) -> list[dict]:
+              progress=True, executor=None, batch=True) -> list[dict]:
     """Run every point of ``sweep`` on ``base``; returns the rows in grid order.
 
     Every scene is validated before any runs. With ``out_dir``, the CSV is rewritten after each
     finished point (a failing point loses nothing already computed), then the JSON and figures.
     ``executor``: any ``concurrent.futures.Executor`` (e.g. mpi4py.futures on a cluster); by
     default a process pool of ``jobs`` workers, or in-process for ``jobs == 1``.
+    ``batch``: homogeneous scenes that differ only in numbers are integrated together as one
+    vectorised system (homogeneous.run_batch), in about ``jobs`` chunks; ``False`` runs each alone.
     """
     if kind not in SCENE_KINDS:
         raise InputError("--scene", kind, f"must be one of {', '.join(SCENE_KINDS)}")
@@ -32,29 +34,32 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
     bar = tqdm(total=len(tasks), desc=sweep.name, disable=not progress, unit="scene")
     failures = []
 
-    def finished(i, row):
-        rows[i] = row
-        bar.update(1)
+    chunks = batches(tasks, jobs) if batch else [[i] for i in range(len(tasks))]
+
+    def finished(chunk, chunk_rows):
+        for i, row in zip(chunk, chunk_rows):
+            rows[i] = row
+        bar.update(len(chunk))
         if csv_path:
             io.write_csv([r for r in rows if r is not None], csv_path)
 
     try:
         if executor is None and jobs == 1:
-            for i, task in enumerate(tasks):
+            for chunk in chunks:
                 try:
-                    finished(i, run_report(task))
+                    finished(chunk, run_reports([tasks[i] for i in chunk]))
                 except RunError as exc:
-                    failures.append((task[0], str(exc)))
+                    failures.append((tasks[chunk[0]][0], str(exc)))
         else:
             own = executor is None
             pool = executor or ProcessPoolExecutor(max_workers=jobs)
             try:
-                futures = {pool.submit(run_report, task): i for i, task in enumerate(tasks)}
+                futures = {pool.submit(run_reports, [tasks[i] for i in chunk]): chunk for chunk in chunks}
                 for fut in as_completed(futures):
                     try:
                         finished(futures[fut], fut.result())
                     except RunError as exc:
-                        failures.append((tasks[futures[fut]][0], str(exc)))
+                        failures.append((tasks[futures[fut][0]][0], str(exc)))
             finally:
                 if own:
                     pool.shutdown()

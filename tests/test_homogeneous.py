@@ -65,7 +65,7 @@ def test_steady_population_and_energy_balances(riser):
     loc = src.local
     assert loc.r_agg == pytest.approx(loc.r_brk, rel=1e-6, abs=0)
     gain = loc.k_21 * (u1 - u2) ** 2
-    loss = 1.5 * 2500.0 * 0.01 * th * loc.kinetic.zeta0 + loc.j_gas
+    loss = 1.5 * 2500.0 * 0.01 * th * loc.zeta0 + loc.j_gas
     assert gain == pytest.approx(loss, rel=1e-6, abs=0)
     assert loc.j_gas > 0.1 * gain   # the gas damping matters in this balance (gidaspow default)
 

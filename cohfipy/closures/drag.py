@@ -27,23 +27,22 @@ def _koch_hill_F(phi, re):
     ``re`` is the radius-based Reynolds number rho_g eps_g |slip| d / (2 mu_g).
     """
     phi = np.asarray(phi, dtype=float)
+    safe = np.maximum(phi, 1e-300)      # phi = 0: w underflows to 0 and F -> 1 + 3 Re/8
     dense = 10.0 * phi / (1.0 - phi) ** 3
-    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
-        w = np.exp(-10.0 * (0.4 - phi) / np.where(phi > 0, phi, 1.0))
-        w = np.where(phi > 0, w, 0.0)
-        root = 3.0 * np.sqrt(phi / 2.0) + (135.0 / 64.0) * xlogy(phi, phi)
-        f0 = (1 - w) * (1 + root + 17.14 * phi) / (1 + 0.681 * phi - 8.48 * phi**2 + 8.16 * phi**3) + w * dense
-        f2 = (1 - w) * (1 + root + 17.89 * phi) / (1 + 0.681 * phi - 11.03 * phi**2 + 15.41 * phi**3) + w * dense
-        f0 = np.where(phi >= 0.4, dense, f0)
-        f2 = np.where(phi >= 0.4, dense, f2)
-        f1 = np.where(phi <= 0.1, np.sqrt(2.0 / np.where(phi > 0, phi, 1.0)) / 40.0,
-                      0.11 + 5.1e-4 * np.exp(11.6 * phi))
-        f3 = np.where(phi < 0.0953, 0.9351 * phi + 0.03667,
-                      0.0673 + 0.212 * phi + 0.0232 / (1 - phi) ** 5)
-        re_t1 = (f2 - 1.0) / (3.0 / 8.0 - f3)
-        re_t2 = (f3 + np.sqrt(f3**2 - 4.0 * f1 * (f0 - f2))) / (2.0 * f1)
-        dilute = np.where(re <= re_t1, 1.0 + 3.0 / 8.0 * re, f2 + f3 * re)
-        moderate = np.where(re <= re_t2, f0 + f1 * re**2, f2 + f3 * re)
+    w = np.exp(-10.0 * (0.4 - phi) / safe)
+    root = 1.0 + 3.0 * np.sqrt(0.5 * phi) + (135.0 / 64.0) * xlogy(phi, phi)
+    f0 = (1 - w) * (root + 17.14 * phi) / (1 + 0.681 * phi - 8.48 * phi**2 + 8.16 * phi**3) + w * dense
+    f2 = (1 - w) * (root + 17.89 * phi) / (1 + 0.681 * phi - 11.03 * phi**2 + 15.41 * phi**3) + w * dense
+    packed = phi >= 0.4
+    f0 = np.where(packed, dense, f0)
+    f2 = np.where(packed, dense, f2)
+    f1 = np.where(phi <= 0.1, np.sqrt(2.0 / safe) / 40.0, 0.11 + 5.1e-4 * np.exp(11.6 * phi))
+    f3 = np.where(phi < 0.0953, 0.9351 * phi + 0.03667, 0.0673 + 0.212 * phi + 0.0232 / (1 - phi) ** 5)
+    linear = f2 + f3 * re
+    re_t1 = (f2 - 1.0) / (3.0 / 8.0 - f3)
+    re_t2 = (f3 + np.sqrt(f3**2 - 4.0 * f1 * (f0 - f2))) / (2.0 * f1)
+    dilute = np.where(re <= re_t1, 1.0 + 3.0 / 8.0 * re, linear)
+    moderate = np.where(re <= re_t2, f0 + f1 * re**2, linear)
     return np.where(phi <= 0.01, dilute, moderate)
 
 

@@ -223,3 +223,9 @@ def garzo_dufty_1999_no_sonine(phi, theta, d, rho_s, e, g0, dg0_dphi, *, chi_der
     """
     return garzo_dufty_1999(phi, theta, d, rho_s, e, g0, dg0_dphi,
                             chi_derivative=chi_derivative, sonine=False)
+
+
+# Fast path for scenes that need only the cooling rate (homogeneous ODEs): Physics uses a kinetic
+# closure's ``cooling_rate`` attribute when it has one, the full closure otherwise.
+garzo_dufty_1999.cooling_rate = cooling_rate
+garzo_dufty_1999_no_sonine.cooling_rate = lambda phi, theta, d, e, g0: cooling_rate(phi, theta, d, e, g0, sonine=False)
