@@ -156,7 +156,7 @@ class Options:
 class Numerics:
     """Integrator settings of the homogeneous scene."""
 
-    rtol: float = 1e-7      #: relative tolerance of the stiff integrator [-]
+    rtol: float = 1e-6      #: relative tolerance of the stiff integrator [-] (benchmarks/homogeneous.py)
     method: str = "BDF"     #: scipy solve_ivp method for the stiff ODEs
     samples: int = 401      #: points of the reported time series [-]
 

@@ -133,8 +133,11 @@ class Physics:
         n_11, n_12 = collision_rates(n_1, n_2, self.d_1, self.d_12, g0_11, g0_12, theta,
                                      kind=self.options.collision_rates)
         if self.has_gas:
-            beta_1 = self.drag(phi, phi_1, slip_1, self.d_1, self.rho_g, self.mu_g)
-            beta_2 = self.drag(phi, phi_2, slip_2, self.d_2, self.rho_g, self.mu_g)
+            # both species in one vectorised call (the drag laws broadcast over a leading axis)
+            beta_1, beta_2 = self.drag(phi, np.stack(np.broadcast_arrays(phi_1, phi_2)),
+                                       np.stack(np.broadcast_arrays(slip_1, slip_2)),
+                                       np.stack(np.broadcast_arrays(self.d_1 + 0.0 * phi, self.d_2 + 0.0 * phi)),
+                                       self.rho_g, self.mu_g)
         else:
             beta_1 = beta_2 = np.zeros_like(phi)
         k_21 = self.solids_drag(n_1, n_2, self.m_1, self.m_2, self.d_12, g0_12, coh.e_eff, theta, slip_12)

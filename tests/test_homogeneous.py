@@ -137,3 +137,23 @@ def test_unsteady_run_is_flagged():
     rep = homogeneous.run(cf.Scene(end_time=0.05)).report   # still in the transient
     assert rep["steady"] is False
     assert max(rep["relative_change_last_quarter"].values()) > 1e-3
+
+
+def test_batched_sweep_matches_individual_runs(models_dir):
+    """One vectorised integration of many scenes = each scene alone, to the integrator tolerance."""
+    import os
+
+    m = cf.load_model(os.path.join(models_dir, "case2.py"))
+    scenes = [s for _, s in m.sweep.scenes(m.scene)][::3]
+    together = homogeneous.run_batch(scenes)
+    for scene, res in zip(scenes, together):
+        alone = homogeneous.run(scene)
+        for key in ("agglomerate_fraction", "entrainment_rate", "theta", "slip_doublet"):
+            # rtol 1e-7 per step; the steady end state is an attractor, so both land within ~1e-6
+            assert res.report[key] == pytest.approx(alone.report[key], rel=1e-5)
+    assert together[0].stats["batch_size"] == len(scenes)
+
+
+def test_batch_refuses_mixed_closures():
+    with pytest.raises(ValueError):
+        homogeneous.run_batch([cf.Scene(), cf.Scene(closures={"drag": "wen_yu"})])
