@@ -11,6 +11,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
+from .collision import Roughness
 from .errors import InputError
 
 G_ACCEL = 9.81  # |g| [m s^-2]; gravity points along -y (MODEL.md s1)
@@ -86,6 +87,7 @@ class Cohesion:
     d12_ratio: float = 1.2155     #: collision-cylinder diameter d_12 / d_1 [-]
     hamaker: Optional[float] = None   #: Hamaker constant A [J]
     d_min: float = 0.165e-9       #: cut-off distance of the van der Waals force [m]
+    roughness: Roughness = field(default_factory=Roughness)   #: two-scale asperities (seed Table 3)
 
     def __post_init__(self):
         _within("cohesion.v_a_crit", self.v_a_crit, 0.0, math.inf, low_open=False)
@@ -93,6 +95,8 @@ class Cohesion:
         _positive("cohesion", self, "d_min", unit="m")
         if self.hamaker is not None:
             _positive("cohesion", self, "hamaker", unit="J")
+        if not isinstance(self.roughness, Roughness):
+            raise InputError("cohesion.roughness", self.roughness, "must be a cohfipy.collision.Roughness")
 
     @property
     def v_b_crit(self) -> float:
@@ -106,7 +110,7 @@ class Cohesion:
         from . import collision
 
         material = collision.Material(d=particles.d, rho=particles.rho, E=particles.E,
-                                      nu=particles.nu, e_int=particles.e_int)
+                                      nu=particles.nu, e_int=particles.e_int, roughness=self.roughness)
         v = collision.critical_velocity(hamaker=self.hamaker, material=material, d_min=self.d_min)
         return dataclasses.replace(self, v_a_crit=float(v), hamaker=self.hamaker)
 

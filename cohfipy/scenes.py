@@ -32,10 +32,25 @@ def run_reports(chunk) -> list:
     one vectorised homogeneous integration -> one row per point."""
     from . import homogeneous
 
+    from .errors import RunError
+
     if len(chunk) == 1:
         return [run_report(chunk[0])]
-    results = homogeneous.run_batch([scene for _, scene, _ in chunk])
+    try:
+        results = homogeneous.run_batch([scene for _, scene, _ in chunk])
+    except RunError:
+        # one hard scene stops the whole batch: run each alone so only the bad one fails
+        return [_row_or_error(task) for task in chunk]
     return [{**point, **res.report, "stats": res.stats} for (point, _, _), res in zip(chunk, results)]
+
+
+def _row_or_error(task) -> dict:
+    from .errors import RunError
+
+    try:
+        return run_report(task)
+    except RunError as exc:
+        return {**task[0], "error": str(exc)}
 
 
 def batches(tasks, parts: int) -> list:

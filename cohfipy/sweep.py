@@ -38,7 +38,10 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
 
     def finished(chunk, chunk_rows):
         for i, row in zip(chunk, chunk_rows):
-            rows[i] = row
+            if "error" in row:
+                failures.append((tasks[i][0], row["error"]))
+            else:
+                rows[i] = row
         bar.update(len(chunk))
         if csv_path:
             io.write_csv([r for r in rows if r is not None], csv_path)

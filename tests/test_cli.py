@@ -107,3 +107,29 @@ def test_vcrit_subcommand(capsys):
     data = json.loads(capsys.readouterr().out)
     assert data["v_a_crit"] == pytest.approx(0.34e-2, rel=1e-3)
     assert main(["vcrit", "--hamaker=-1e-19"]) == 2
+
+
+def test_failing_point_loses_nothing_already_computed(models_dir, tmp_path, monkeypatch, capsys):
+    """A sweep point whose integration fails is reported; every other point is still written."""
+    import cohfipy.homogeneous as hom
+    from cohfipy.errors import RunError
+
+    real = hom.run_batch
+
+    def flaky(scenes):
+        if any(s.cohesion.v_a_crit == 0.45e-2 for s in scenes):
+            if len(scenes) > 1:
+                raise RunError("batch failed")
+            raise RunError("integrator stopped at t = 0.1 s: step size too small")
+        return real(scenes)
+
+    monkeypatch.setattr(hom, "run_batch", flaky)
+    out = tmp_path / "case1"
+    code = main(["sweep", os.path.join(models_dir, "case1.py"), "--out", str(out), "--no-progress",
+                 "--set", "end_time=0.3"])
+    assert code == 1
+    err = capsys.readouterr().err
+    assert "1 of 4 sweep points failed" in err and "0.0045" in err
+    rows = json.loads((out / "case1.json").read_text())["rows"]
+    assert [r["cohesion.v_a_crit"] for r in rows] == [0.22e-2, 0.34e-2, 0.59e-2]
+    assert (out / "case1.csv").read_text().count("\n") == 4
