@@ -1,0 +1,726 @@
+"""Verification of the closure library (cohfipy/closures, CLOSURES.md s2-s5).
+
+Reference values come from limits, identities, independent transcriptions of the formulas in
+CLOSURES.md / MFIX, numerical quadrature and Monte Carlo sampling, never from the code under test.
+The Garzo-Dufty kinetic closures are verified in tests/test_kinetic.py; here they only enter the
+registry-wide unit-scaling and vectorisation checks.
+
+Tolerances are relative (``rtol`` with ``atol=0``) unless a printed value is compared to its last
+printed digit. "Round-off" comparisons of algebraically identical expressions use ROUND_OFF = 1e-13:
+a few hundred ulp, enough for ~10-50 flops (including pow/exp/erf, each good to ~1 ulp) in a
+different association order.
+"""
+import dataclasses
+import importlib.util
+import math
+import pathlib
+
+import numpy as np
+import pytest
+from scipy import integrate
+from scipy.special import erf
+
+from cohfipy import closures as registry
+from cohfipy.closures import cohesion, drag, exchange, radial, solids_drag
+from cohfipy.errors import InputError
+
+ROUND_OFF = 1e-13
+
+D1 = 64e-6                 # singlet diameter [m] (seed Table 3)
+D2 = 2 ** (1 / 3) * D1     # volume-equivalent doublet diameter [m]
+D12 = 1.2155 * D1          # singlet-doublet collision diameter [m] (seed Table 2)
+RHO_S = 2500.0             # particle density [kg m^-3]
+RHO_G = 0.97               # gas density [kg m^-3]
+MU_G = 1.8335e-5           # gas viscosity [Pa s]
+M1 = RHO_S * math.pi * D1**3 / 6   # singlet mass [kg]
+M2 = 2 * M1
+
+
+def assert_rel(actual, desired, rtol):
+    np.testing.assert_allclose(actual, desired, rtol=rtol, atol=0)
+
+
+def assert_printed(value, printed):
+    """``value`` rounds to the decimal string ``printed`` (tolerance: half a unit of its last digit)."""
+    decimals = len(printed.split(".")[1]) if "." in printed else 0
+    assert abs(value - float(printed)) <= 0.5 * 10.0 ** (-decimals) * (1 + 1e-9), (value, printed)
+
+
+# ------------------------------------------------------------------ drag laws under test
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+BEETSTRA_FILE = ROOT / "examples" / "plugins" / "cohfipy_beetstra" / "cohfipy_beetstra" / "__init__.py"
+
+
+def _example_beetstra():
+    """The example plugin's drag law, imported from its file without touching the registry."""
+    spec = importlib.util.spec_from_file_location("_test_closures_example_beetstra", BEETSTRA_FILE)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.beetstra
+
+
+# every registered drag law (a newly registered one is picked up automatically) plus the example
+# plugin, unless it is installed and therefore registered already
+DRAG_LAWS = {name: registry.get("drag", name) for name in registry.available("drag")}
+DRAG_LAWS.setdefault("beetstra", _example_beetstra())
+
+
+def khb(phi, phi_i, slip, d_i=D1, rho_g=RHO_G, mu_g=MU_G):
+    return drag.koch_hill_benyahia(phi, phi_i, slip, d_i, rho_g, mu_g)
+
+
+def khb_F(phi, re, d_i=D1):
+    """F of Koch-Hill-Benyahia from the public beta at radius-based Re = rho eps |slip| d/(2 mu)."""
+    eps = 1 - phi
+    slip = re * 2 * MU_G / (RHO_G * eps * d_i)
+    return khb(phi, phi, slip, d_i) * d_i**2 / (18 * MU_G * eps**2 * phi)
+
+
+def khb_coefficients(phi):
+    """F0, F1, F2, F3, Re_t1, Re_t2 transcribed from CLOSURES.md s3 (scalar, math module)."""
+    dense = 10 * phi / (1 - phi) ** 3
+    if phi >= 0.4:
+        f0 = f2 = dense
+    else:
+        w = math.exp(-10 * (0.4 - phi) / phi)
+        common = 1 + 3 * math.sqrt(phi / 2) + (135 / 64) * phi * math.log(phi)
+        f0 = (1 - w) * (common + 17.14 * phi) / (1 + 0.681 * phi - 8.48 * phi**2 + 8.16 * phi**3) + w * dense
+        f2 = (1 - w) * (common + 17.89 * phi) / (1 + 0.681 * phi - 11.03 * phi**2 + 15.41 * phi**3) + w * dense
+    f1 = math.sqrt(2 / phi) / 40 if phi <= 0.1 else 0.11 + 5.1e-4 * math.exp(11.6 * phi)
+    f3 = 0.9351 * phi + 0.03667 if phi < 0.0953 else 0.0673 + 0.212 * phi + 0.0232 / (1 - phi) ** 5
+    re_t1 = (f2 - 1) / (3 / 8 - f3)
+    re_t2 = (f3 + math.sqrt(f3**2 - 4 * f1 * (f0 - f2))) / (2 * f1)
+    return f0, f1, f2, f3, re_t1, re_t2
+
+
+def khb_F_reference(phi, re):
+    f0, f1, f2, f3, re_t1, re_t2 = khb_coefficients(phi)
+    if phi <= 0.01:
+        return 1 + 3 * re / 8 if re <= re_t1 else f2 + f3 * re
+    return f0 + f1 * re**2 if re <= re_t2 else f2 + f3 * re
+
+
+# ------------------------------------------------------------------ s3: every drag law
+
+@pytest.mark.parametrize("d_i", [D1, D2], ids=["d1", "d2"])
+@pytest.mark.parametrize("share", [1.0, 0.3], ids=["phi_i=phi", "phi_i=0.3phi"])
+@pytest.mark.parametrize("name", sorted(DRAG_LAWS))
+def test_drag_stokes_limit(name, share, d_i):
+    # phi -> 0, Re -> 0: force per particle beta_i V_p/phi_i -> 3 pi mu_g d_i (Stokes).
+    # phi = 1e-14 and slip = 1e-10 m/s (Re ~ 4e-10): the slowest corrections of the laws are
+    # O(sqrt(phi)) (Beetstra: 1.5 sqrt(phi) = 1.5e-7) and O(Re^0.687) (Wen-Yu: 5e-8), so 1e-6 is safe;
+    # a law that misses the limit (a wrong prefactor, eps_g power or d) fails by O(1).
+    law = DRAG_LAWS[name]
+    phi, slip = 1e-14, 1e-10
+    beta = law(phi, share * phi, slip, d_i, RHO_G, MU_G)
+    per_particle = beta * (math.pi * d_i**3 / 6) / (share * phi)
+    assert_rel(per_particle, 3 * math.pi * MU_G * d_i, 1e-6)
+
+
+@pytest.mark.parametrize("name", sorted(DRAG_LAWS))
+def test_drag_is_linear_in_phi_i_and_even_in_slip(name):
+    # beta_i is per-species: proportional to phi_i at fixed total phi, and depends on |slip| only
+    law = DRAG_LAWS[name]
+    phi = np.array([0.005, 0.02, 0.1, 0.3])
+    b1 = law(phi, 0.9 * phi, 0.3, D1, RHO_G, MU_G)
+    b2 = law(phi, 0.1 * phi, 0.3, D1, RHO_G, MU_G)
+    assert_rel(b1 / b2, 9.0, ROUND_OFF)
+    assert_rel(law(phi, phi, -0.3, D1, RHO_G, MU_G), law(phi, phi, 0.3, D1, RHO_G, MU_G), ROUND_OFF)
+
+
+def test_khb_matches_transcription_of_closures_md():
+    # independent scalar transcription of CLOSURES.md s3 over all branches (phi <= 0.01, moderate,
+    # phi > 0.1 for F1, phi >= 0.0953 for F3, dense phi >= 0.4) and Re on both sides of Re_t.
+    for phi in (0.001, 0.005, 0.01, 0.0101, 0.03, 0.0953, 0.1, 0.15, 0.3, 0.39, 0.4, 0.5):
+        re_t = khb_coefficients(phi)[4 if phi <= 0.01 else 5]
+        for re in (1e-3, 0.3 * re_t, 0.9 * re_t, 1.1 * re_t, 3 * re_t, 50.0, 400.0):
+            assert_rel(khb_F(phi, re), khb_F_reference(phi, re), ROUND_OFF)
+
+
+@pytest.mark.parametrize("phi", [0.001, 0.005, 0.01])
+def test_khb_continuous_at_re_t1(phi):
+    # phi <= 0.01: F = 1 + 3Re/8 below Re_t1 and F2 + F3 Re above; Re_t1 solves their equality.
+    # At Re_t1 (1 -+ 1e-9) the smooth change of F is ~ 1e-9 F; a jump would be O(F2 - 1) >= 1e-2.
+    re_t1 = khb_coefficients(phi)[4]
+    f0, f1, f2, f3 = khb_coefficients(phi)[:4]
+    below, above = khb_F(phi, re_t1 * (1 - 1e-9)), khb_F(phi, re_t1 * (1 + 1e-9))
+    assert_rel(below, 1 + 3 * re_t1 * (1 - 1e-9) / 8, ROUND_OFF)   # low-Re branch below
+    assert_rel(above, f2 + f3 * re_t1 * (1 + 1e-9), ROUND_OFF)     # linear branch above
+    assert_rel(above, below, 1e-8)
+
+
+@pytest.mark.parametrize("phi", [0.0101, 0.02, 0.05, 0.1, 0.2, 0.3, 0.45])
+def test_khb_continuous_at_re_t2(phi):
+    # phi > 0.01: F = F0 + F1 Re^2 below Re_t2, F2 + F3 Re above; same 1e-9 offsets as above
+    f0, f1, f2, f3, _, re_t2 = khb_coefficients(phi)
+    below, above = khb_F(phi, re_t2 * (1 - 1e-9)), khb_F(phi, re_t2 * (1 + 1e-9))
+    assert_rel(below, f0 + f1 * (re_t2 * (1 - 1e-9)) ** 2, ROUND_OFF)
+    assert_rel(above, f2 + f3 * re_t2 * (1 + 1e-9), ROUND_OFF)
+    assert_rel(above, below, 1e-8)
+
+
+def test_khb_documented_jump_at_phi_001():
+    # CLOSURES.md s3: singlet at 0.3 m/s slip (Re ~ 0.50): F goes 1.1886 -> 1.3117 (+10 %) between
+    # phi = 0.0100 and 0.0101. Compared to the printed digits.
+    re = RHO_G * (1 - 0.01) * 0.3 * D1 / (2 * MU_G)
+    assert_printed(re, "0.50")
+    f_at, f_after = [khb(phi, phi, 0.3) * D1**2 / (18 * MU_G * (1 - phi) ** 2 * phi) for phi in (0.01, 0.0101)]
+    assert_printed(f_at, "1.1886")
+    assert_printed(f_after, "1.3117")
+    assert 0.09 < f_after / f_at - 1 < 0.11   # "~ +10 %"
+
+
+@pytest.mark.parametrize("phi", [0.4, 0.45, 0.55])
+def test_khb_dense_branch(phi):
+    # phi >= 0.4: F0 = F2 = 10 phi/(1-phi)^3, so Re_t2 = F3/F1 and F = dense + F1 Re^2 (Re <= Re_t2),
+    # dense + F3 Re above (both written out here independently of khb_coefficients).
+    dense = 10 * phi / (1 - phi) ** 3
+    f1 = 0.11 + 5.1e-4 * math.exp(11.6 * phi)
+    f3 = 0.0673 + 0.212 * phi + 0.0232 / (1 - phi) ** 5
+    re_t2 = f3 / f1
+    assert_rel(khb_F(phi, 0.5 * re_t2), dense + f1 * (0.5 * re_t2) ** 2, ROUND_OFF)
+    assert_rel(khb_F(phi, 2.0 * re_t2), dense + f3 * 2.0 * re_t2, ROUND_OFF)
+    assert_rel(khb_F(phi, 1e-6), dense, 1e-10)   # F1 Re^2 ~ 1e-13 of dense
+
+
+@pytest.mark.parametrize("re", [0.1, 1.0, 10.0])
+def test_khb_continuous_in_phi_at_04(re):
+    # the blending weight w = exp(-10(0.4-phi)/phi) is 1 at phi = 0.4, so F is continuous there;
+    # dF/dphi ~ 1e2..1e3 at phi = 0.4, so a 1e-10 step changes F by < 1e-7 relative
+    assert_rel(khb_F(0.4 * (1 - 1e-10), re), khb_F(0.4, re), 1e-7)
+
+
+def _wen_yu_documented(phi, phi_i, slip, d_i):
+    """Wen & Yu as documented in drag.wen_yu (and Gidaspow 1994; MFIX DRAG_WEN_YU, with ROPg = rho_g eps_g):
+    beta = (3/4) C_d rho_g eps_g phi_i |slip| eps_g^-2.65 / d, Re = eps_g rho_g |slip| d/mu_g."""
+    eps = 1 - phi
+    re = eps * RHO_G * abs(slip) * d_i / MU_G
+    c_d = 24 / re * (1 + 0.15 * re**0.687) if re < 1000 else 0.44
+    return 0.75 * c_d * RHO_G * eps * phi_i * abs(slip) * eps**-2.65 / d_i
+
+
+@pytest.mark.xfail(strict=True, reason="drag.wen_yu uses eps_g^-1.65 with C_d Re, i.e. one factor eps_g "
+                   "less than its documented formula (and MFIX/Gidaspow): beta is eps_g times too small")
+@pytest.mark.parametrize("name", ["wen_yu", "gidaspow"])
+def test_wen_yu_matches_documented_formula(name):
+    # phi = 0.1 (Gidaspow uses Wen-Yu for eps_g >= 0.8), Re = 0.9*0.97*0.3*64e-6/1.8335e-5 = 0.91 and
+    # slip 3 m/s (Re = 9.1); formula vs code is a round-off comparison
+    for slip in (0.3, 3.0):
+        assert_rel(DRAG_LAWS[name](0.1, 0.1, slip, D1, RHO_G, MU_G), _wen_yu_documented(0.1, 0.1, slip, D1),
+                   ROUND_OFF)
+
+
+def test_gidaspow_ergun_branch():
+    # eps_g < 0.8: Ergun per species, 150 phi phi_i mu/(eps d^2) + 1.75 rho phi_i |slip|/d (MFIX DRAG_GIDASPOW)
+    phi, phi_i, slip = 0.3, 0.2, 0.4
+    ergun = 150 * phi * phi_i * MU_G / ((1 - phi) * D1**2) + 1.75 * RHO_G * phi_i * slip / D1
+    assert_rel(drag.gidaspow(phi, phi_i, slip, D1, RHO_G, MU_G), ergun, ROUND_OFF)
+
+
+def test_beetstra_example_matches_published_form():
+    # Beetstra et al. (2007) written out directly (with Re^-0.343 and Re^-(1+4phi)/2, fine at Re > 0);
+    # the plugin rearranges the inertial term, so this is a round-off comparison
+    beetstra = DRAG_LAWS["beetstra"]
+    for phi in (0.001, 0.01, 0.1, 0.3, 0.5):
+        for slip in (1e-3, 0.3, 3.0):
+            eps = 1 - phi
+            re = RHO_G * eps * slip * D1 / MU_G
+            f = (10 * phi / eps**2 + eps**2 * (1 + 1.5 * math.sqrt(phi))
+                 + 0.413 * re / (24 * eps**2) * (1 / eps + 3 * phi * eps + 8.4 * re**-0.343)
+                 / (1 + 10 ** (3 * phi) * re ** (-(1 + 4 * phi) / 2)))
+            assert_rel(beetstra(phi, phi, slip, D1, RHO_G, MU_G), 18 * MU_G * eps**2 * phi * f / D1**2,
+                       ROUND_OFF)
+    assert beetstra(0.01, 0.01, 0.0, D1, RHO_G, MU_G) > 0   # finite, positive at zero slip
+
+
+# ------------------------------------------------------------------ s4: radial distribution
+
+PHIS = np.array([1e-4, 0.01, 0.1, 0.3, 0.5])
+
+
+def test_carnahan_starling_derivative_by_finite_differences():
+    # central differences, h = 1e-6: truncation h^2 g'''/6 <= 1e-12 * 2e3 / 6 and round-off
+    # eps g/h ~ 2e-16*8/1e-6 ~ 2e-9 relative to g' >= 2.5: 1e-7 is a safe bound
+    h = 1e-6
+    fd = (radial.carnahan_starling_g0(PHIS + h) - radial.carnahan_starling_g0(PHIS - h)) / (2 * h)
+    assert_rel(radial.carnahan_starling_derivative(PHIS), fd, 1e-7)
+    assert_rel(radial.carnahan_starling_g0(PHIS), (1 - PHIS / 2) / (1 - PHIS) ** 3, ROUND_OFF)
+
+
+def test_carnahan_starling_closure_gives_one_g0_at_total_phi():
+    g11, g12 = radial.carnahan_starling(0.7 * PHIS, 0.3 * PHIS, D1, D2)
+    cs = (1 - PHIS / 2) / (1 - PHIS) ** 3
+    assert_rel(g11, cs, ROUND_OFF)
+    assert_rel(g12, cs, ROUND_OFF)
+
+
+def test_mansoori_reduces_to_carnahan_starling_for_one_size():
+    cs = (1 - PHIS / 2) / (1 - PHIS) ** 3
+    g11, _ = radial.mansoori(PHIS, 0.0 * PHIS, D1, D2)          # no doublets: singlet pair = CS(phi_1)
+    assert_rel(g11, cs, ROUND_OFF)
+    g11, g12 = radial.mansoori(0.6 * PHIS, 0.4 * PHIS, D1, D1)  # equal sizes: every pair = CS(phi)
+    assert_rel(g11, cs, ROUND_OFF)
+    assert_rel(g12, cs, ROUND_OFF)
+
+
+def test_mansoori_unequal_pair_is_above_like_pair():
+    # a larger partner sees a more crowded contact shell: g0_12 > g0_11 for d_2 > d_1 (h_12 > h_11)
+    g11, g12 = radial.mansoori(0.9 * PHIS, 0.1 * PHIS, D1, D2)
+    assert np.all(g12 > g11)
+
+
+def test_lebowitz_reduces_to_its_one_size_form():
+    # one size: 1/eps + 3 (phi/d) d^2/(2d eps^2) = (1 + phi/2)/(1 - phi)^2 (Percus-Yevick contact value)
+    one_size = (1 + PHIS / 2) / (1 - PHIS) ** 2
+    g11, _ = radial.lebowitz(PHIS, 0.0 * PHIS, D1, D2)
+    assert_rel(g11, one_size, ROUND_OFF)
+    g11, g12 = radial.lebowitz(0.6 * PHIS, 0.4 * PHIS, D1, D1)
+    assert_rel(g11, one_size, ROUND_OFF)
+    assert_rel(g12, one_size, ROUND_OFF)
+
+
+# ------------------------------------------------------------------ s5: cohesion
+
+def e_eff_literal(z, e_int=0.97, theta=1e-4):
+    """<e_eff> by quadrature of seed Eqs. 7-9 and 15 as printed (e_s -> e_int, CLOSURES.md s5).
+
+    Eq. 7:  e_eff(v) = H(v - v_a) (e_int^2 + (e_int^2 - 1) D_well/(4 m_1 v^2))^(1/2)
+    Eq. 15: D_well = 4 m_1 v_a^2 e_int^2/(1 - e_int^2)
+    Eq. 8:  f(v) = v/(T_s 6/(m_1 dof_1)) exp(-v^2/(2 T_s 6/(m_1 dof_1))), T_s = m_1 theta, dof_1 = 3
+    Eq. 9:  <e_eff> = int_{v_a}^inf e_eff f dv / int_{v_a}^inf f dv
+    with v_a = sqrt(8 theta z). f is multiplied by the constant exp(v_a^2/(2 var)) in both integrals
+    (it cancels in Eq. 9), which keeps them representable for v_a^2/(2 var) = 4z up to 4e3.
+    """
+    v_a = math.sqrt(8 * theta * z)
+    t_s, dof_1 = M1 * theta, 3
+    var = t_s * 6 / (M1 * dof_1)
+    d_well = 4 * M1 * v_a**2 * e_int**2 / (1 - e_int**2)
+
+    def e_eff(v):
+        if v <= v_a:
+            return 0.0
+        return math.sqrt(max(e_int**2 + (e_int**2 - 1) * d_well / (4 * M1 * v**2), 0.0))  # max: round-off at v_a
+
+    def f(v):
+        return v / var * math.exp(-(v * v - v_a * v_a) / (2 * var))
+
+    v_max = math.sqrt(v_a**2 + 160 * var)   # tail beyond: exp(-80) ~ 1e-35 of the integrals
+    opts = dict(epsabs=0, epsrel=1e-13, limit=500)
+    num = integrate.quad(lambda v: e_eff(v) * f(v), v_a, v_max, **opts)[0]
+    den = integrate.quad(f, v_a, v_max, **opts)[0]
+    return num / den
+
+
+@pytest.mark.parametrize("z", np.logspace(-4, 3, 15))
+def test_e_eff_mean_closed_form_against_literal_quadrature(z):
+    # quad reaches ~1e-15 here (checked: errors < 4e-13 even at z = 1e3, where Eq. 7 cancels to
+    # ~1e-3 of e_int^2 near v_a); 1e-10 leaves room for that and for kve's ~1e-15
+    theta = 1e-4
+    v_a = math.sqrt(8 * theta * z)
+    assert_rel(cohesion.e_eff_mean(theta, v_a, 0.97), e_eff_literal(z, 0.97, theta), 1e-10)
+
+
+def test_e_eff_mean_small_z_limit():
+    # z -> 0: <e_eff> -> e_int; the leading correction is z (ln(z/2) + gamma + 1) (from the series of
+    # z K1 and z K0), so the deviation must be below 2 z |ln z| and exact at v_a = 0
+    assert cohesion.e_eff_mean(1e-4, 0.0, 0.97) == 0.97
+    for z in (1e-6, 1e-8, 1e-10):
+        dev = abs(cohesion.e_eff_mean(1.0, math.sqrt(8 * z), 1.0) - 1)
+        assert 0 < dev < 2 * z * abs(math.log(z))
+
+
+@pytest.mark.xfail(strict=True, reason="e_eff_mean returns exactly e_int for z < 1e-12; its comment claims "
+                   "the dropped terms are < 1e-20, but the leading one is z(ln(z/2)+gamma+1) = -1.4e-11 at "
+                   "z = 5e-13 (jump of 2.7e-11 at z = 1e-12)")
+def test_e_eff_mean_below_small_z_switch():
+    # z = 5e-13 < 1e-12: reference 1 + z (ln(z/2) + gamma + 1) (next term O(z^2 ln z) ~ 1e-23);
+    # 1e-13 relative is 100x the round-off of kve at this z
+    z = 5e-13
+    reference = 1 + z * (math.log(z / 2) + np.euler_gamma + 1)
+    assert_rel(cohesion.e_eff_mean(1.0, math.sqrt(8 * z), 1.0), reference, 1e-13)
+
+
+@pytest.mark.parametrize("z", [1e2, 1e3, 1e4])
+def test_e_eff_mean_large_z_limit(z):
+    # z -> inf: <e_eff> -> e_int sqrt(pi/(8z)) (1 - 3/(8z) + c/z^2), c ~ 0.35 (Hankel expansions of
+    # e^z K_nu); the closed form's cancellation K1 - K0 costs ~ eps 2z <= 4e-12, far below 0.5/z^2
+    ratio = cohesion.e_eff_mean(1.0, math.sqrt(8 * z), 0.9) / (0.9 * math.sqrt(math.pi / (8 * z)))
+    assert abs(ratio - (1 - 3 / (8 * z))) < 0.5 / z**2
+
+
+def test_e_eff_mean_decreases_with_cohesion():
+    z = np.logspace(-3, 2, 30)
+    e = cohesion.e_eff_mean(1e-4, np.sqrt(8e-4 * z), 0.97)
+    assert np.all(np.diff(e) < 0) and np.all(e < 0.97) and np.all(e > 0)
+
+
+def _monte_carlo_impacts(rng, var_1, var_2, samples):
+    """Normal impact speeds of colliding Maxwellian pairs, by rejection sampling.
+
+    Each particle's velocity is N(0, var_i I) per component; the pair approaches along a random
+    contact normal k (uniform on the sphere) with normal speed v_n = -(v_1 - v_2).k, and collides at
+    a rate proportional to v_n > 0 (flux weighting): accept with probability v_n / v_cap.
+    """
+    g = (rng.normal(0, math.sqrt(var_1), (samples, 3)) - rng.normal(0, math.sqrt(var_2), (samples, 3)))
+    k = rng.normal(size=(samples, 3))
+    k /= np.linalg.norm(k, axis=1)[:, None]
+    v_n = -np.einsum("ij,ij->i", g, k)
+    v_cap = 7 * math.sqrt(var_1 + var_2)
+    assert v_n.max() < v_cap       # P(v_n > 7 sigma) ~ 1e-11 per sample: the cap biases nothing
+    return v_n[rng.random(samples) < np.clip(v_n, 0, None) / v_cap]
+
+
+@pytest.fixture(scope="module")
+def impacts():
+    rng = np.random.default_rng(20240611)   # fixed seed: deterministic test
+    theta = 1e-4
+    # singlet variance theta, doublet (3/10) theta per component (CLOSURES.md s5)
+    return theta, (_monte_carlo_impacts(rng, theta, theta, 800_000),
+                   _monte_carlo_impacts(rng, theta, 0.3 * theta, 800_000))
+
+
+@pytest.mark.parametrize("x", [0.5, 1.5, 3.0])
+def test_success_factors_against_monte_carlo(impacts, x):
+    # S_agg = fraction of 1-1 impacts below v_a; S_brk = fraction of 1-2 impacts above v_b = 1.502 v_a.
+    # ~46000 accepted impacts each; tolerance 4 binomial standard errors (a miss by chance has
+    # probability 6e-5; the seed is fixed). Using sigma2_12 = 2 theta instead of 1.3 theta, or
+    # sigma2_11 = theta, would shift the fractions by 10-60 standard errors.
+    theta, (v11, v12) = impacts
+    v_a = x * math.sqrt(theta)
+    v_b = 1.502 * v_a
+    for sampled, closed in ((v11 < v_a, cohesion.s_agg(theta, v_a)), (v12 > v_b, cohesion.s_brk(theta, v_b))):
+        p = sampled.mean()
+        se = math.sqrt(p * (1 - p) / sampled.size)
+        assert abs(closed - p) < 4 * se + 1 / sampled.size, (closed, p, se)
+
+
+def test_success_factors_closed_forms_and_limits():
+    theta, v_a = 2e-5, 0.34e-2
+    assert_rel(cohesion.s_agg(theta, v_a), 1 - math.exp(-v_a**2 / (4 * theta)), ROUND_OFF)
+    assert_rel(cohesion.s_brk(theta, 1.502 * v_a), math.exp(-(1.502 * v_a) ** 2 / (2.6 * theta)), ROUND_OFF)
+    assert cohesion.s_agg(theta, 0.0) == 0 and cohesion.s_brk(theta, 0.0) == 1
+    # tiny v_a: expm1 keeps S_agg = v_a^2/(4 theta) accurate where 1 - exp() would be 0
+    assert_rel(cohesion.s_agg(1.0, 1e-9), 1e-18 / 4, 1e-9)
+
+
+def test_kellogg_bundles_the_factors_and_non_cohesive_is_neutral():
+    theta = np.array([1e-6, 1e-5, 1e-4])
+    f = cohesion.kellogg_2017(theta, 0.34e-2, 1.502 * 0.34e-2, 0.97)
+    assert_rel(f.s_agg, cohesion.s_agg(theta, 0.34e-2), ROUND_OFF)
+    assert_rel(f.s_brk, cohesion.s_brk(theta, 1.502 * 0.34e-2), ROUND_OFF)
+    assert_rel(f.e_eff, cohesion.e_eff_mean(theta, 0.34e-2, 0.97), ROUND_OFF)
+    n = cohesion.non_cohesive(theta, 0.34e-2, 1.502 * 0.34e-2, 0.97)
+    assert n.s_agg.shape == n.s_brk.shape == n.e_eff.shape == theta.shape
+    assert np.all(n.s_agg == 0) and np.all(n.s_brk == 0) and np.all(n.e_eff == 0.97)
+
+
+# ------------------------------------------------------------------ s5: collision rates
+
+RATE_ARGS = dict(n_1=5.0e10, n_2=3.0e9, d_1=D1, d_12=D12, g0_11=1.0254571, g0_12=1.03, theta=2.5e-5)
+
+
+def test_collision_rates_events():
+    a = RATE_ARGS
+    n11, n12 = cohesion.collision_rates(**a)
+    assert_rel(n11, 2 * math.sqrt(math.pi) * a["n_1"] ** 2 * a["d_1"] ** 2 * a["g0_11"] * math.sqrt(a["theta"]),
+               ROUND_OFF)
+    g12 = math.sqrt(8 * 1.3 * a["theta"] / math.pi)     # mean relative speed, sigma2_12 = 1.3 theta
+    assert_rel(n12, a["n_1"] * a["n_2"] * math.pi * a["d_12"] ** 2 * a["g0_12"] * g12, ROUND_OFF)
+    assert_rel(cohesion.mean_relative_speed(2.0, a["theta"]), 4 * math.sqrt(a["theta"] / math.pi), ROUND_OFF)
+
+
+def test_collision_rates_seed_literal_ratios():
+    events = cohesion.collision_rates(**RATE_ARGS)
+    literal = cohesion.collision_rates(**RATE_ARGS, kind="seed-literal")
+    assert_rel(literal[0] / events[0], 2.0, ROUND_OFF)
+    assert_rel(literal[1] / events[1], math.sqrt(2.0), ROUND_OFF)
+    # the default is "events" (MODEL.md s7): identical numbers
+    assert cohesion.collision_rates(**RATE_ARGS, kind="events") == events
+
+
+def test_collision_rates_unknown_kind():
+    with pytest.raises(InputError, match="options.collision_rates"):
+        cohesion.collision_rates(**RATE_ARGS, kind="double")
+
+
+@pytest.mark.parametrize("kind", cohesion.COLLISION_RATES)
+def test_collision_rates_units_by_scaling(kind):
+    # n [L^-3], d [L], theta [L^2 T^-2] -> N [L^-3 T^-1]
+    L, T = 3.7, 0.29
+    a = RATE_ARGS
+    scaled = dict(a, n_1=a["n_1"] / L**3, n_2=a["n_2"] / L**3, d_1=a["d_1"] * L, d_12=a["d_12"] * L,
+                  theta=a["theta"] * L**2 / T**2)
+    base, new = cohesion.collision_rates(**a, kind=kind), cohesion.collision_rates(**scaled, kind=kind)
+    for b, s in zip(base, new):
+        assert_rel(s, b / (L**3 * T), ROUND_OFF)
+
+
+# ------------------------------------------------------------------ s2: solid-solid drag
+
+PHI_1, PHI_2 = 0.009, 0.001
+N1, N2 = RHO_S * PHI_1 / M1, RHO_S * PHI_2 / M2
+G0 = 1.0254571
+E = 0.92171389
+
+
+def sd_args(theta, slip, sigma=D12):
+    return (N1, N2, M1, M2, sigma, G0, E, theta, slip)
+
+
+def mfix_drag_ss_ia(n_m, n_l, m_m, m_l, sigma, g0, e, theta_m, theta_l):
+    """MFIX 21.3.2 DRAG_SS_IA (model/drag_ss.f) transcribed, energy-unit temperatures (IA_NONEP).
+
+    F_SS = ldss rop_m rop_l with rop = n m; MFIX's DPSUMo2 is replaced by the given sigma.
+    """
+    mpsum = m_m + m_l
+    ap = (m_m * theta_l + m_l * theta_m) / 2
+    bp = m_m * m_l * (theta_l - theta_m) / (2 * mpsum)
+    dp = m_l * m_m * (m_m * theta_m + m_l * theta_l) / (2 * mpsum * mpsum)
+    r2p = 1 / (2 * ap**1.5 * dp * dp) + 3 * bp * bp / (ap**2.5 * dp**3) + 15 * bp**4 / (2 * ap**3.5 * dp**4)
+    common = (sigma * sigma / 4) * (m_m * m_l / mpsum) * g0 * (1 + e) * (m_m * m_l) ** 1.5
+    ldss = common / (m_m * m_l) * math.sqrt(math.pi) * r2p * (theta_m * theta_l) ** 2
+    return ldss * (n_m * m_m) * (n_l * m_l)
+
+
+@pytest.mark.parametrize("theta", [1e-6, 1e-4, 1e-2])
+@pytest.mark.parametrize("mass_ratio", [2.0, 1.0, 7.5])
+def test_iddir_arastoopour_general_equal_temperatures(theta, mass_ratio):
+    # T_1 = T_2 = m_1 theta: B = 0 and the general form must equal the equal-T closed form
+    m2 = mass_ratio * M1
+    t = M1 * theta
+    general = solids_drag.iddir_arastoopour_general(N1, N2, M1, m2, D12, G0, E, t, t)
+    assert_rel(general, solids_drag.iddir_arastoopour(N1, N2, M1, m2, D12, G0, E, theta, 0.1), 1e-12)
+
+
+@pytest.mark.parametrize("t_ratio", [0.3, 1.0, 2.0, 10.0])
+def test_iddir_arastoopour_general_against_mfix_and_symmetric(t_ratio):
+    # unequal temperatures: equals MFIX's energy-unit routine and is symmetric under 1 <-> 2
+    t1 = M1 * 1e-4
+    t2 = t_ratio * t1
+    k = solids_drag.iddir_arastoopour_general(N1, N2, M1, M2, D12, G0, E, t1, t2)
+    assert_rel(k, mfix_drag_ss_ia(N1, N2, M1, M2, D12, G0, E, t1, t2), ROUND_OFF)
+    assert_rel(solids_drag.iddir_arastoopour_general(N2, N1, M2, M1, D12, G0, E, t2, t1), k, ROUND_OFF)
+
+
+def test_iddir_arastoopour_equal_t_closed_form_and_slip_independence():
+    theta = 3e-5
+    mu12 = M1 * M2 / (M1 + M2)
+    closed = math.sqrt(2 * math.pi) * (1 + E) * G0 * D12**2 * N1 * N2 * math.sqrt(mu12 * M1 * theta)
+    slips = np.array([0.0, 0.1, 1.0])
+    assert_rel(solids_drag.iddir_arastoopour(*sd_args(theta, slips)), np.full(3, closed), ROUND_OFF)
+
+
+def test_syamlal_form_and_friction():
+    mu12 = M1 * M2 / (M1 + M2)
+    beam = (math.pi / 2) * mu12 * (1 + E) * D12**2 * G0 * N1 * N2 * 0.11
+    assert_rel(solids_drag.syamlal(*sd_args(np.array([1e-5, 1e-3]), 0.11)), np.full(2, beam), ROUND_OFF)
+    with_cf = solids_drag.syamlal(*sd_args(1e-4, 0.11), c_f=0.1)
+    assert_rel(with_cf / beam, (math.pi / 2 + 0.1 * math.pi**2 / 8) / (math.pi / 2), ROUND_OFF)
+
+
+def test_shifted_maxwellian_small_slip_is_four_thirds_of_ia():
+    theta = 1e-4
+    s = math.sqrt(1.5 * theta)
+    ia = solids_drag.iddir_arastoopour(*sd_args(theta, 0.0))
+    assert_rel(solids_drag.shifted_maxwellian(*sd_args(theta, 0.0)) / ia, 4 / 3, ROUND_OFF)
+    # a = 1e-4: H = H(0)(1 + a^2/10), so the ratio is 4/3 to 1e-9
+    assert_rel(solids_drag.shifted_maxwellian(*sd_args(theta, 1e-4 * s)) / ia, 4 / 3, 1e-8)
+
+
+@pytest.mark.parametrize("a", [10.0, 100.0, 1e4])
+def test_shifted_maxwellian_large_slip_is_syamlal(a):
+    # a >= 10: exp(-a^2/2) <= 2e-22 and erf(a/sqrt 2) = 1 in double, so H(a) = a + 2/a - 1/a^3 and
+    # K_exact/K_Syamlal(c_f=0) = H(a)/a = 1 + 2/a^2 - 1/a^4 to round-off
+    theta = 1e-4
+    slip = a * math.sqrt(1.5 * theta)
+    ratio = solids_drag.shifted_maxwellian(*sd_args(theta, slip)) / solids_drag.syamlal(*sd_args(theta, slip))
+    assert_rel(ratio, 1 + 2 / a**2 - 1 / a**4, ROUND_OFF)
+
+
+def h_by_quadrature(a):
+    """H(a) = E[|g| g.w_hat]/(s^2 a) for g ~ N(w, s^2 I), s = 1, |w| = a, by 2-D quadrature.
+
+    Cylindrical coordinates about w: x = g.w_hat ~ N(a, 1), rho = |g_perp| with density rho e^{-rho^2/2}.
+    Folding x -> -x: E[|g| x] = int_0^inf x [N(x-a) - N(x+a)] int_0^inf rho e^{-rho^2/2} |g| drho dx,
+    with N(x-a) - N(x+a) = N(x-a)(1 - e^{-2ax}) (no cancellation at small a, no overflow at large a).
+    """
+    def inner(x):
+        return integrate.quad(lambda r: r * math.exp(-r * r / 2) * math.hypot(x, r), 0, np.inf,
+                              epsabs=0, epsrel=1e-13, limit=200)[0]
+
+    def outer(x):
+        return x * math.exp(-(x - a) ** 2 / 2) / math.sqrt(2 * math.pi) * -math.expm1(-2 * a * x) * inner(x)
+
+    val = integrate.quad(outer, 0, a + 40, epsabs=0, epsrel=1e-13, limit=200, points=[a])[0]
+    return val / a
+
+
+@pytest.mark.parametrize("a", [1e-3, 1e-2 * (1 - 1e-9), 1e-2, 0.1, 0.5, 1.0, 2.84, 8.98, 28.4])
+def test_shifted_maxwellian_h_against_quadrature(a):
+    # quad converges to ~1e-15; the closed form cancels like eps/a^2 ~ 1e-12 just above the series
+    # switch at a = 1e-2 (observed 8e-13), the series' dropped a^6 term is ~1e-13 just below it:
+    # 1e-11 covers both and would catch any wrong coefficient (the a^4 term alone is 4e-11 at 1e-2)
+    assert_rel(solids_drag.shifted_maxwellian_h(a), h_by_quadrature(a), 1e-11)
+
+
+def test_shifted_maxwellian_h_continuous_at_series_switch():
+    below, above = solids_drag.shifted_maxwellian_h(np.array([1e-2 * (1 - 1e-12), 1e-2]))
+    assert_rel(below, above, 1e-11)   # same bound as the closed form's cancellation error at a = 1e-2
+    assert_rel(solids_drag.shifted_maxwellian_h(0.0), (8 / 3) * math.sqrt(2 / math.pi), ROUND_OFF)
+
+
+@pytest.mark.parametrize("theta, a, k_ia, k_syamlal, k_exact, ratio", [
+    (1e-5, "28.4", "6.326", "112.59", "112.87", "17.8"),
+    (1e-4, "8.98", "20.005", "112.59", "115.37", "5.8"),
+    (1e-3, "2.84", "63.261", "112.59", "138.78", "2.2"),
+])
+def test_closures_md_solids_drag_table(theta, a, k_ia, k_syamlal, k_exact, ratio):
+    # CLOSURES.md s2.3 example: |du| = 0.11 m/s, sigma = d_12, phi_1 = 0.009, phi_2 = 0.001, g0, e as
+    # printed, m_2 = 2 m_1; each value must round to its printed digits (>= 4 significant figures for K)
+    slip = 0.11
+    k = [f(*sd_args(theta, slip)) for f in (solids_drag.iddir_arastoopour, solids_drag.syamlal,
+                                              solids_drag.shifted_maxwellian)]
+    assert_printed(slip / math.sqrt(theta * (1 + M1 / M2)), a)
+    for value, printed in zip(k, (k_ia, k_syamlal, k_exact)):
+        assert_printed(value, printed)
+    assert_printed(k[2] / k[0], ratio)
+
+
+# ------------------------------------------------------------------ exchange
+
+def test_exchange_gidaspow_and_none():
+    b1 = np.array([[1.0], [20.0], [300.0]])
+    b2 = np.array([0.5, 5.0, 50.0, 500.0])
+    theta = 3e-5
+    assert_rel(exchange.gidaspow(b1, b2, theta), 3 * (b1 + b2) * theta, ROUND_OFF)
+    none = exchange.none(b1, b2, theta)
+    assert none.shape == (3, 4) and none.dtype == float and np.all(none == 0)
+    assert np.ndim(exchange.none(1.0, 2.0, 1e-4)) == 0
+
+
+# ------------------------------------------------------------------ units by scaling, every closure
+
+L, T, M = 3.7, 0.29, 11.3   # length, time and mass scale factors (not powers of 2: round-off shows)
+
+DRAG_STATES = [(phi, frac * phi, slip) for phi in (0.003, 0.02, 0.15, 0.45) for frac in (1.0, 0.2)
+               for slip in (0.01, 0.3, 3.0)]
+
+
+@pytest.mark.parametrize("name", sorted(DRAG_LAWS))
+def test_drag_units_by_scaling(name):
+    # slip [L/T], d [L], rho_g [M/L^3], mu_g [M/(L T)] -> beta [M L^-3 T^-1]; Re and phi are invariant
+    law = DRAG_LAWS[name]
+    for phi, phi_i, slip in DRAG_STATES:
+        for d in (D1, D2):
+            base = law(phi, phi_i, slip, d, RHO_G, MU_G)
+            scaled = law(phi, phi_i, slip * L / T, d * L, RHO_G * M / L**3, MU_G * M / (L * T))
+            assert_rel(scaled, base * M / (L**3 * T), ROUND_OFF)
+
+
+@pytest.mark.parametrize("name", registry.available("radial"))
+def test_radial_units_by_scaling(name):
+    # g0 is dimensionless: invariant when both diameters are scaled by L
+    f = registry.get("radial", name)
+    base = f(0.7 * PHIS, 0.3 * PHIS, D1, D2)
+    scaled = f(0.7 * PHIS, 0.3 * PHIS, D1 * L, D2 * L)
+    for b, s in zip(base, scaled):
+        assert_rel(s, b, ROUND_OFF)
+
+
+KINETIC_DIMENSIONS = {   # (mass, length, time) exponents of each KineticCoefficients field
+    "pressure": (1, -1, -2), "mu_s": (1, -1, -1), "mu_b": (1, -1, -1), "lambda_s": (1, -1, -1),
+    "kappa_theta": (1, -1, -1), "mu_n": (1, 4, -3), "zeta0": (0, 0, -1), "zeta_U": (0, 0, 0),
+    "c_star": (0, 0, 0),
+}
+
+
+@pytest.mark.parametrize("name", registry.available("kinetic"))
+def test_kinetic_units_by_scaling(name):
+    # theta [L^2/T^2], d [L], rho_s [M/L^3]; phi, e, g0, g0' dimensionless
+    f = registry.get("kinetic", name)
+    phi = np.array([0.0025, 0.01, 0.04, 0.3])
+    g0, dg0 = radial.carnahan_starling_g0(phi), radial.carnahan_starling_derivative(phi)
+    base = f(phi, 2e-5, D1, RHO_S, 0.9, g0, dg0)
+    scaled = f(phi, 2e-5 * L**2 / T**2, D1 * L, RHO_S * M / L**3, 0.9, g0, dg0)
+    names = {fl.name for fl in dataclasses.fields(base)}
+    assert names == set(KINETIC_DIMENSIONS)
+    for field, (em, el, et) in KINETIC_DIMENSIONS.items():
+        assert_rel(getattr(scaled, field), getattr(base, field) * M**em * L**el * T**et, ROUND_OFF)
+
+
+@pytest.mark.parametrize("name", registry.available("solids_drag"))
+def test_solids_drag_units_by_scaling(name):
+    # n [L^-3], m [M], sigma [L], theta [L^2/T^2], slip [L/T] -> K21 [M L^-3 T^-1]
+    f = registry.get("solids_drag", name)
+    theta = np.array([1e-6, 1e-5, 1e-4, 1e-3])
+    for slip in (0.0, 1e-3, 0.11):
+        base = f(N1, N2, M1, M2, D12, G0, E, theta, slip)
+        scaled = f(N1 / L**3, N2 / L**3, M1 * M, M2 * M, D12 * L, G0, E, theta * L**2 / T**2, slip * L / T)
+        assert_rel(scaled, base * M / (L**3 * T), ROUND_OFF)
+
+
+@pytest.mark.parametrize("name", registry.available("cohesion"))
+def test_cohesion_units_by_scaling(name):
+    # theta [L^2/T^2], velocities [L/T] -> dimensionless success factors and <e_eff>
+    f = registry.get("cohesion", name)
+    theta = np.array([1e-6, 1e-5, 1e-4])
+    base = f(theta, 0.34e-2, 0.51e-2, 0.97)
+    scaled = f(theta * L**2 / T**2, 0.34e-2 * L / T, 0.51e-2 * L / T, 0.97)
+    for field in dataclasses.fields(base):
+        assert_rel(getattr(scaled, field.name), getattr(base, field.name), ROUND_OFF)
+
+
+@pytest.mark.parametrize("name", registry.available("exchange"))
+def test_exchange_units_by_scaling(name):
+    # beta [M L^-3 T^-1], theta [L^2/T^2] -> J_gas [W m^-3] = [M L^-1 T^-3]
+    f = registry.get("exchange", name)
+    b1, b2, theta = np.array([10.0, 200.0]), np.array([1.0, 30.0]), 2e-5
+    base = f(b1, b2, theta)
+    scaled = f(b1 * M / (L**3 * T), b2 * M / (L**3 * T), theta * L**2 / T**2)
+    assert_rel(scaled, base * M / (L * T**3), ROUND_OFF)
+
+
+# ------------------------------------------------------------------ vectorisation, every closure
+
+def _outputs(result):
+    if dataclasses.is_dataclass(result):
+        return [getattr(result, f.name) for f in dataclasses.fields(result)]
+    if isinstance(result, tuple):
+        return list(result)
+    return [result]
+
+
+def _kinetic_args(phi, theta, e):
+    return (phi, theta, D1, RHO_S, e, radial.carnahan_starling_g0(phi), radial.carnahan_starling_derivative(phi))
+
+
+VECTOR_CASES = {   # per kind: (list of argument columns, builder of the full argument tuple)
+    "drag": ([np.array([0.001, 0.008, 0.0101, 0.05, 0.2, 0.45]), np.array([0.02, 0.3, 1.0, 3.0, 0.1, 0.5])],
+             lambda phi, slip: (phi, 0.8 * phi, slip, D1, RHO_G, MU_G)),
+    "radial": ([np.array([1e-3, 0.01, 0.1, 0.4]), np.array([0.0, 1e-3, 0.05, 0.1])],
+               lambda p1, p2: (p1, p2, D1, D2)),
+    "kinetic": ([np.array([0.0025, 0.01, 0.04, 0.3]), np.array([1e-6, 1e-5, 1e-4, 1e-2]),
+                 np.array([0.97, 0.9, 0.8, 0.6])], _kinetic_args),
+    "solids_drag": ([np.array([1e-6, 1e-5, 1e-4, 1e-3, 1e-2]), np.array([0.0, 1e-4, 1e-3, 0.11, 1.0])],
+                    lambda theta, slip: (N1, N2, M1, M2, D12, G0, E, theta, slip)),
+    "cohesion": ([np.array([1e-7, 1e-6, 1e-5, 1e-4, 1e-2]), np.array([0.0, 0.22e-2, 0.34e-2, 0.45e-2, 0.59e-2])],
+                 lambda theta, v_a: (theta, v_a, 1.502 * v_a, 0.97)),
+    "exchange": ([np.array([1.0, 20.0, 300.0]), np.array([0.5, 5.0, 0.0]), np.array([1e-6, 1e-4, 1e-2])],
+                 lambda b1, b2, theta: (b1, b2, theta)),
+}
+
+
+@pytest.mark.parametrize("kind, name", [(k, n) for k in registry.KINDS
+                                        for n in (sorted(DRAG_LAWS) if k == "drag" else registry.available(k))])
+def test_vectorised_equals_scalar_loop(kind, name):
+    # numpy's vectorised exp/log/pow may differ from the scalar path by an ulp: ROUND_OFF
+    f = DRAG_LAWS[name] if kind == "drag" else registry.get(kind, name)
+    columns, build = VECTOR_CASES[kind]
+    vector = _outputs(f(*build(*columns)))
+    for i in range(columns[0].size):
+        scalar = _outputs(f(*build(*(float(c[i]) for c in columns))))
+        assert len(scalar) == len(vector)
+        for v, s in zip(vector, scalar):
+            assert np.ndim(s) == 0
+            assert_rel(np.broadcast_to(v, columns[0].shape)[i], s, ROUND_OFF)
