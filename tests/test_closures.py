@@ -200,8 +200,6 @@ def _wen_yu_documented(phi, phi_i, slip, d_i):
     return 0.75 * c_d * RHO_G * eps * phi_i * abs(slip) * eps**-2.65 / d_i
 
 
-@pytest.mark.xfail(strict=True, reason="drag.wen_yu uses eps_g^-1.65 with C_d Re, i.e. one factor eps_g "
-                   "less than its documented formula (and MFIX/Gidaspow): beta is eps_g times too small")
 @pytest.mark.parametrize("name", ["wen_yu", "gidaspow"])
 def test_wen_yu_matches_documented_formula(name):
     # phi = 0.1 (Gidaspow uses Wen-Yu for eps_g >= 0.8), Re = 0.9*0.97*0.3*64e-6/1.8335e-5 = 0.91 and
@@ -330,9 +328,6 @@ def test_e_eff_mean_small_z_limit():
         assert 0 < dev < 2 * z * abs(math.log(z))
 
 
-@pytest.mark.xfail(strict=True, reason="e_eff_mean returns exactly e_int for z < 1e-12; its comment claims "
-                   "the dropped terms are < 1e-20, but the leading one is z(ln(z/2)+gamma+1) = -1.4e-11 at "
-                   "z = 5e-13 (jump of 2.7e-11 at z = 1e-12)")
 def test_e_eff_mean_below_small_z_switch():
     # z = 5e-13 < 1e-12: reference 1 + z (ln(z/2) + gamma + 1) (next term O(z^2 ln z) ~ 1e-23);
     # 1e-13 relative is 100x the round-off of kve at this z

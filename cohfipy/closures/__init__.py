@@ -59,6 +59,7 @@ class Closure:
 
 _registry: dict[tuple[str, str], Closure] = {}
 _loaded = False
+_in_progress = False
 
 
 def _first_line(func) -> str:
@@ -73,7 +74,13 @@ def closure(kind: str, name: str | None = None, *, description: str | None = Non
 
     def register(func):
         key = (kind, name or func.__name__)
-        origin = "built-in" if func.__module__.startswith("cohfipy.closures.") else f"plugin {func.__module__}"
+        builtin = func.__module__.startswith("cohfipy.closures.")
+        if not builtin:   # a plugin module's decorated function: same checks as any plugin
+            _load_builtins_and_entry_points()
+            if key in _registry and _registry[key].origin == "built-in":
+                raise InputError(f"closures.{kind}", key[1], "is a built-in name; choose another")
+            _check_signature(kind, func, f"{func.__module__}:{func.__name__}")
+        origin = "built-in" if builtin else f"plugin {func.__module__}"
         _registry[key] = Closure(kind, key[1], func, description or _first_line(func), origin)
         func.cohfipy_kind = kind
         return func
@@ -82,12 +89,24 @@ def closure(kind: str, name: str | None = None, *, description: str | None = Non
 
 
 def _load_builtins_and_entry_points():
-    global _loaded
-    if _loaded:
+    global _loaded, _in_progress
+    if _loaded or _in_progress:   # a plugin imported by an entry point may register meanwhile
         return
-    _loaded = True
+    _in_progress = True
+    try:
+        _load_all()
+    finally:
+        _in_progress = False
+
+
+def _load_all():
+    global _loaded
     for mod in _BUILTIN_MODULES:
-        importlib.import_module(f"{__name__}.{mod}")
+        module = importlib.import_module(f"{__name__}.{mod}")
+        for func in vars(module).values():   # re-register if the registry was cleared
+            kind = getattr(func, "cohfipy_kind", None)
+            if kind and getattr(func, "__module__", "") == module.__name__ and (kind, func.__name__) not in _registry:
+                _registry[(kind, func.__name__)] = Closure(kind, func.__name__, func, _first_line(func), "built-in")
     from importlib.metadata import entry_points
 
     for ep in entry_points(group=ENTRY_POINT_GROUP):
@@ -95,11 +114,15 @@ def _load_builtins_and_entry_points():
         if kind not in KINDS or not name:
             raise InputError(f"entry point {ENTRY_POINT_GROUP}:{ep.name}", ep.value,
                              f"name must be 'kind.name' with kind one of {sorted(KINDS)}")
+        if (kind, name) in _registry and _registry[(kind, name)].origin == "built-in":
+            raise InputError(f"entry point {ENTRY_POINT_GROUP}:{ep.name}", ep.value,
+                             "would replace a built-in closure; choose another name")
         func = ep.load()
         dist = getattr(ep, "dist", None)
         _check_signature(kind, func, f"entry point {ep.name}")
         _registry[(kind, name)] = Closure(kind, name, func, _first_line(func),
                                           f"entry point {dist.name if dist else ep.value}")
+    _loaded = True   # only once everything loaded: a bad entry point fails every time, not once
 
 
 def _required_parameters(func) -> list[str]:

@@ -52,12 +52,9 @@ def e_eff_mean(theta, v_a_crit, e_int):
     (CLOSURES.md s5). Limits: z -> 0 gives e_int; z -> inf gives e_int sqrt(pi/(8 z)).
     """
     z = np.square(v_a_crit) / (8.0 * theta) * np.ones_like(theta)
-    small = z < 1e-12
-    zs = np.where(small, 1.0, z)
-    with np.errstate(invalid="ignore"):
-        # z K1 -> 1 and z K0 -> 0 as z -> 0: the series 1 + (z^2/2) ln z + ... differs by < 1e-20
-        ratio = np.where(small, 1.0, zs * (kve(1, zs) - kve(0, zs)))
-    return e_int * ratio
+    zero = z == 0.0     # non-cohesive: z K1 -> 1 and z K0 -> 0; kve is accurate for any z > 0
+    zs = np.where(zero, 1.0, z)
+    return e_int * np.where(zero, 1.0, zs * (kve(1, zs) - kve(0, zs)))
 
 
 @closure("cohesion")

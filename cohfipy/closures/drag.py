@@ -69,13 +69,14 @@ def wen_yu(phi, phi_i, slip, d_i, rho_g, mu_g):
     """Wen & Yu (1966): beta_i = (3/4) C_d rho_g eps_g phi_i |slip| eps_g^-2.65 / d_i [kg m^-3 s^-1].
 
     Re = eps_g rho_g |slip| d_i / mu_g; C_d from Schiller-Naumann. Written with 24/Re expanded so
-    that slip -> 0 stays finite (beta -> 18 mu_g phi_i eps_g^-1.65 / d_i^2).
+    that slip -> 0 stays finite (beta -> 18 mu_g phi_i eps_g^-2.65 / d_i^2).
     """
     eps_g = 1.0 - phi
     re = eps_g * rho_g * np.abs(slip) * d_i / mu_g
     # (3/4) C_d Re = 18 (1 + 0.15 Re^0.687) for Re < 1000, 0.33 Re above
     cd_re = np.where(re < 1000.0, 18.0 * (1.0 + 0.15 * re**0.687), 0.75 * 0.44 * re)
-    return cd_re * mu_g * phi_i * eps_g**-1.65 / d_i**2
+    # (3/4) C_d rho_g eps_g phi_i |slip| / d_i = (3/4) C_d Re mu_g phi_i / d_i^2 (Re carries eps_g)
+    return cd_re * mu_g * phi_i * eps_g**-2.65 / d_i**2
 
 
 @closure("drag")
