@@ -6,8 +6,9 @@ Measures, side by side in one run (this machine is shared and noisy, so compare 
 * the median wall time of one 2-s riser scene and its right-hand-side evaluations;
 * the whole Case I + Case II sweep (18 scenes): serially scene by scene, batched in one vectorised
   integration, and with --jobs 2;
-* work against precision: error of the final agglomerate fraction, entrainment rate and theta
-  against a tight reference (rtol 1e-11), for each stiff method and tolerance.
+* work against precision: error of the agglomerate fraction, entrainment rate and theta over the
+  whole 2-s history (max over the samples, relative to the quantity's largest value) and at the
+  end, against a tight reference (Radau, rtol 1e-11), for each stiff method and tolerance.
 Targets from the issue: <= 20 ms per scene, <= 1 s for the whole sweep.
 """
 from __future__ import annotations
@@ -82,14 +83,18 @@ def main(argv=None):
                                        target_s=1.0)
 
     # work against precision
-    ref = homogeneous.run(cf.Scene(numerics=cf.Numerics(rtol=1e-11, method="Radau"))).report
+    ref_run = homogeneous.run(cf.Scene(numerics=cf.Numerics(rtol=1e-11, method="Radau")))
+    ref = ref_run.report
     rows = []
     for method in ("BDF", "Radau", "LSODA"):
         for rtol in (1e-4, 1e-5, 1e-6, 1e-7, 1e-8, 1e-9):
             sc = cf.Scene(numerics=cf.Numerics(rtol=rtol, method=method))
             t, r = timed(lambda: homogeneous.run(sc), max(1, args.repeats // 2))
-            err = max(abs(r.report[k] / ref[k] - 1) for k in KEYS)
-            rows.append(dict(method=method, rtol=rtol, time_s=t, nfev=r.stats["nfev"], max_rel_error=err))
+            end_err = max(abs(r.report[k] / ref[k] - 1) for k in KEYS)
+            hist_err = max(float(abs(r.series[k] - ref_run.series[k]).max() / abs(ref_run.series[k]).max())
+                           for k in KEYS)
+            rows.append(dict(method=method, rtol=rtol, time_s=t, nfev=r.stats["nfev"],
+                             history_rel_error=hist_err, final_rel_error=end_err))
     result["work_precision"] = rows
     with open(os.path.join(args.out, "homogeneous.json"), "w") as fh:
         json.dump(result, fh, indent=2)
@@ -102,9 +107,13 @@ def main(argv=None):
     fig, ax = plt.subplots(figsize=(5.5, 4), dpi=110)
     for method in ("BDF", "Radau", "LSODA"):
         sel = [r for r in rows if r["method"] == method]
-        ax.loglog([max(r["max_rel_error"], 1e-16) for r in sel], [1e3 * r["time_s"] for r in sel], "o-", label=method)
+        ax.loglog([max(r["history_rel_error"], 1e-16) for r in sel], [1e3 * r["time_s"] for r in sel], "o-",
+                  label=method)
+    default = cf.Numerics()
+    mark = [r for r in rows if r["method"] == default.method and r["rtol"] == default.rtol]
+    ax.plot([mark[0]["history_rel_error"]], [1e3 * mark[0]["time_s"]], "k*", ms=12, label="default")
     ax.axhline(20, color="gray", ls="--", lw=0.8, label="target 20 ms")
-    ax.set_xlabel("max relative error of f_agg, J_s, theta at t = 2 s")
+    ax.set_xlabel("max error of f_agg, J_s, theta over the 2-s history (relative)")
     ax.set_ylabel("wall time of one 2-s scene [ms]")
     ax.set_title("homogeneous riser: work against precision", fontsize=9)
     ax.legend(fontsize=8)
