@@ -59,7 +59,7 @@ def main(argv=None):
     scene = cf.Scene()
     t_scene, res = timed(lambda: homogeneous.run(scene), args.repeats)
     result["one_scene"] = dict(median_s=t_scene, nfev=res.stats["nfev"], njev=res.stats["njev"],
-                               rtol=scene.numerics.rtol, method=scene.numerics.method,
+                               rtol=scene.numerics.rtol, method=res.stats["method"],
                                per_rhs_ms=1e3 * t_scene / res.stats["nfev"], target_s=0.020)
 
     sweeps = sweep_scenes()
@@ -110,7 +110,8 @@ def main(argv=None):
         ax.loglog([max(r["history_rel_error"], 1e-16) for r in sel], [1e3 * r["time_s"] for r in sel], "o-",
                   label=method)
     default = cf.Numerics()
-    mark = [r for r in rows if r["method"] == default.method and r["rtol"] == default.rtol]
+    single = "LSODA" if default.method == "auto" else default.method   # what "auto" picks for one scene
+    mark = [r for r in rows if r["method"] == single and r["rtol"] == default.rtol]
     ax.plot([mark[0]["history_rel_error"]], [1e3 * mark[0]["time_s"]], "k*", ms=12, label="default")
     ax.axhline(20, color="gray", ls="--", lw=0.8, label="target 20 ms")
     ax.set_xlabel("max error of f_agg, J_s, theta over the 2-s history (relative)")

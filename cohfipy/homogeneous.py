@@ -59,10 +59,14 @@ class HomogeneousODE:
         self.G = physics.mean_pressure_gradient(self.phi)
 
     def _split(self, z):
+        if z.ndim == 1 and self.k == 1:
+            # one scene, one state (solve_ivp's usual call): numpy scalars cost ~2x less than 1x1 arrays
+            return [float(v) for v in z]
         return np.reshape(z, (6, self.k, -1))
 
     def unpack(self, z):
-        """Physical state (n_1, n_2, u_1, u_2, u_g, theta), each of shape (k, m)."""
+        """Physical state (n_1, n_2, u_1, u_2, u_g, theta), each of shape (k, m) (or scalars for a
+        single state of a single scene)."""
         ph, z = self.physics, self._split(z)
         n_1, n_2 = z[0] * self.n_ref, z[1] * self.n_ref
         phi_1, phi_2 = n_1 * ph.v_1, n_2 * ph.v_2
@@ -83,9 +87,11 @@ class HomogeneousODE:
         src, theta = self.sources(z)
         # (3/2) rho_s phi dtheta/dt = energy source (phi is constant in 0-D)
         dlntheta = src.energy / (1.5 * self.physics.rho_s * self.phi * theta)
-        out = np.stack([src.n_1 / self.n_ref, src.n_2 / self.n_ref, src.mom_1 / self.m_ref,
-                        src.mom_2 / self.m_ref, src.mom_g / self.m_ref, dlntheta])
-        return out.reshape(z.shape)
+        out = [src.n_1 / self.n_ref, src.n_2 / self.n_ref, src.mom_1 / self.m_ref,
+               src.mom_2 / self.m_ref, src.mom_g / self.m_ref, dlntheta]
+        if z.ndim == 1 and self.k == 1:
+            return np.array([float(v) for v in out])
+        return np.stack(out).reshape(z.shape)
 
     def initial(self, theta0):
         theta0 = np.broadcast_to(np.asarray(theta0, dtype=float), (self.k,))
@@ -171,10 +177,15 @@ def run_batch(scenes: list) -> list:
                          else first.solids_fraction)
     t_eval = np.linspace(0.0, first.end_time, first.numerics.samples)
     rtol = first.numerics.rtol
-    sparsity = ode.jac_sparsity() if len(scenes) > 1 and first.numerics.method != "LSODA" else None
+    method = first.numerics.method
+    if method == "auto":
+        method = "BDF" if len(scenes) > 1 else "LSODA"
+    extra = {"jac_sparsity": ode.jac_sparsity()} if len(scenes) > 1 and method != "LSODA" else {}
     sol = solve_ivp(ode, (0.0, first.end_time), ode.initial([s.theta0 for s in scenes]),
-                    method=first.numerics.method, t_eval=t_eval, rtol=rtol, atol=rtol * 1e-3,
-                    vectorized=True, jac_sparsity=sparsity)
+                    method=method, t_eval=t_eval, rtol=rtol, atol=rtol * 1e-3,
+                    # one scene: scalar calls take the RHS's fast path; a batch: one call per
+                    # column group of the block-diagonal finite-difference Jacobian
+                    vectorized=len(scenes) > 1, **extra)
     if sol.status != 0:
         raise RunError(f"homogeneous integrator stopped at t = {sol.t[-1] if sol.t.size else 0.0:.6g} s: "
                        f"{sol.message}")
@@ -195,6 +206,6 @@ def run_batch(scenes: list) -> list:
             if key in final:
                 report[key] = final[key]
         stats = dict(nfev=int(sol.nfev), njev=int(sol.njev), nlu=int(sol.nlu), wall_time=wall,
-                     batch_size=len(scenes))
+                     batch_size=len(scenes), method=method)
         results.append(HomogeneousResult(scene, sol.t, series, report, stats))
     return results

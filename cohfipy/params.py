@@ -161,13 +161,15 @@ class Numerics:
     """Integrator settings of the homogeneous scene."""
 
     rtol: float = 1e-6      #: relative tolerance of the stiff integrator [-] (benchmarks/homogeneous.py)
-    method: str = "BDF"     #: scipy solve_ivp method for the stiff ODEs
+    #: scipy solve_ivp method for the stiff ODEs; "auto": LSODA for one scene, BDF for a batched
+    #: sweep (its sparse block Jacobian); the choice comes from benchmarks/homogeneous.py
+    method: str = "auto"
     samples: int = 401      #: points of the reported time series [-]
 
     def __post_init__(self):
         _within("numerics.rtol", self.rtol, 0.0, 1e-2)
-        if self.method not in ("BDF", "Radau", "LSODA"):
-            raise InputError("numerics.method", self.method, "must be one of BDF, Radau, LSODA (stiff)")
+        if self.method not in ("auto", "BDF", "Radau", "LSODA"):
+            raise InputError("numerics.method", self.method, "must be one of auto, BDF, Radau, LSODA (stiff)")
         if not isinstance(self.samples, int) or self.samples < 3:
             raise InputError("numerics.samples", self.samples, "must be an integer >= 3")
 

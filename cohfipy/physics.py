@@ -134,10 +134,8 @@ class Physics:
                                      kind=self.options.collision_rates)
         if self.has_gas:
             # both species in one vectorised call (the drag laws broadcast over a leading axis)
-            beta_1, beta_2 = self.drag(phi, np.stack(np.broadcast_arrays(phi_1, phi_2)),
-                                       np.stack(np.broadcast_arrays(slip_1, slip_2)),
-                                       np.stack(np.broadcast_arrays(self.d_1 + 0.0 * phi, self.d_2 + 0.0 * phi)),
-                                       self.rho_g, self.mu_g)
+            beta_1, beta_2 = self.drag(phi, _pair(phi_1, phi_2), _pair(slip_1, slip_2),
+                                       _pair(self.d_1 + 0.0 * phi, self.d_2 + 0.0 * phi), self.rho_g, self.mu_g)
         else:
             beta_1 = beta_2 = np.zeros_like(phi)
         k_21 = self.solids_drag(n_1, n_2, self.m_1, self.m_2, self.d_12, g0_12, coh.e_eff, theta, slip_12)
@@ -183,6 +181,13 @@ class Physics:
         return dict(d_1=self.d_1, d_2=self.d_2, d_12=self.d_12, m_1=self.m_1,
                     v_a_crit=self.v_a_crit, v_b_crit=self.v_b_crit,
                     hamaker=self.cohesion.hamaker)
+
+
+def _pair(a, b):
+    """a and b stacked along a new leading axis (broadcast first if their shapes differ)."""
+    if np.shape(a) == np.shape(b):
+        return np.array([a, b])
+    return np.stack(np.broadcast_arrays(a, b))
 
 
 def agglomerate_fraction(n_1, n_2):
