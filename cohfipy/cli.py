@@ -22,6 +22,7 @@ RESULT_ROWS = (
     ("s_agg", "S_agg", "-", "{:.5f}"),
     ("s_brk", "S_break", "-", "{:.5f}"),
     ("v_a_crit", "v_a,crit", "m/s", "{:.5g}"),
+    ("v_b_crit", "v_b,crit", "m/s", "{:.5g}"),
     ("hamaker", "Hamaker constant A", "J", "{:.5g}"),
 )
 

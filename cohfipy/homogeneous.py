@@ -34,8 +34,9 @@ class HomogeneousResult:
     stats: dict = field(default_factory=dict)   # integrator counters and wall time
 
     def to_dict(self, *, series=False) -> dict:
-        out = {**self.report, "scene": self.scene.to_dict(), "closures": dict(self.scene.all_closures),
-               "options": self.scene.to_dict()["options"], "stats": self.stats}
+        scene = self.scene.to_dict()
+        out = {**self.report, "scene": scene, "closures": scene["closures"], "options": scene["options"],
+               "stats": self.stats}
         if series:
             out["series"] = {"time": self.time.tolist(), **{k: v.tolist() for k, v in self.series.items()}}
         return out

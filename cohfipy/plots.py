@@ -12,6 +12,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 LABELS = {
     "cohesion.v_a_crit": ("critical velocity of agglomeration $v_{a,crit}$ [cm/s]", 100.0),
     "solids_fraction": (r"solid volume fraction $\varepsilon_s$ [-]", 1.0),
+    "cohesion.hamaker": ("Hamaker constant A [1e-20 J]", 1e20),
     "agglomerate_fraction": ("fraction of particles in agglomerates [-]", 1.0),
     "entrainment_rate": (r"entrainment rate $J_s$ [kg m$^{-2}$ s$^{-1}$]", 1.0),
     "theta": (r"granular temperature $T_s/m_1$ [m$^2$/s$^2$]", 1.0),
