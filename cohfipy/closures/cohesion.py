@@ -51,8 +51,11 @@ def e_eff_mean(theta, v_a_crit, e_int):
     Average of e_eff(v) = e_int sqrt(1 - v_a^2/v^2) over the non-sticking (v > v_a) Rayleigh impacts
     (CLOSURES.md s5). Limits: z -> 0 gives e_int; z -> inf gives e_int sqrt(pi/(8 z)).
     """
-    z = np.square(v_a_crit) / (8.0 * theta) * np.ones_like(theta)
-    zero = z == 0.0     # non-cohesive: z K1 -> 1 and z K0 -> 0; kve is accurate for any z > 0
+    z = np.square(v_a_crit) / (8.0 * theta)
+    # non-cohesive z = 0: z K1 -> 1 and z K0 -> 0; kve is accurate for any z > 0
+    if np.ndim(z) == 0:
+        return e_int * (1.0 if z == 0.0 else z * (kve(1, z) - kve(0, z)))
+    zero = z == 0.0
     zs = np.where(zero, 1.0, z)
     return e_int * np.where(zero, 1.0, zs * (kve(1, zs) - kve(0, zs)))
 

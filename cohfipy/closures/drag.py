@@ -13,20 +13,20 @@ As phi -> 0 and Re -> 0 every law gives Stokes drag 3 pi mu_g d_i (u_g - u_i) pe
 """
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from scipy.special import xlogy
 
 from . import closure
 
 
-def _koch_hill_F(phi, re):
-    """Normalised drag F(phi, Re) of Koch-Hill-Ladd extended by Benyahia et al. (2006).
+def _koch_hill_coefficients(phi):
+    """phi-only part of Koch-Hill-Benyahia: (F0, F1, F2, F3, Re_t1, Re_t2) [-] (CLOSURES.md s3).
 
-    CLOSURES.md s3 (MFIX drag_gs.f:1201-1318), with the coefficients corrected from seed App. A:
-    (135/64) phi ln phi, sqrt(2/phi)/40, 17.89 in F2, and F3 for the second "F1".
-    ``re`` is the radius-based Reynolds number rho_g eps_g |slip| d / (2 mu_g).
+    Coefficients corrected from seed App. A: (135/64) phi ln phi, sqrt(2/phi)/40, 17.89 in F2,
+    and F3 for the second "F1" (MFIX drag_gs.f:1201-1318).
     """
-    phi = np.asarray(phi, dtype=float)
     safe = np.maximum(phi, 1e-300)      # phi = 0: w underflows to 0 and F -> 1 + 3 Re/8
     dense = 10.0 * phi / (1.0 - phi) ** 3
     w = np.exp(-10.0 * (0.4 - phi) / safe)
@@ -38,9 +38,30 @@ def _koch_hill_F(phi, re):
     f2 = np.where(packed, dense, f2)
     f1 = np.where(phi <= 0.1, np.sqrt(2.0 / safe) / 40.0, 0.11 + 5.1e-4 * np.exp(11.6 * phi))
     f3 = np.where(phi < 0.0953, 0.9351 * phi + 0.03667, 0.0673 + 0.212 * phi + 0.0232 / (1 - phi) ** 5)
-    linear = f2 + f3 * re
     re_t1 = (f2 - 1.0) / (3.0 / 8.0 - f3)
     re_t2 = (f3 + np.sqrt(f3**2 - 4.0 * f1 * (f0 - f2))) / (2.0 * f1)
+    return f0, f1, f2, f3, re_t1, re_t2
+
+
+# A homogeneous scene calls the drag law hundreds of times at one phi: remember scalar phi's.
+_koch_hill_coefficients_scalar = functools.lru_cache(maxsize=256)(_koch_hill_coefficients)
+
+
+def _koch_hill_F(phi, re):
+    """Normalised drag F(phi, Re) of Koch-Hill-Ladd extended by Benyahia et al. (2006).
+
+    ``re`` is the radius-based Reynolds number rho_g eps_g |slip| d / (2 mu_g) (CLOSURES.md s3).
+    """
+    scalar = np.ndim(phi) == 0
+    if scalar:
+        f0, f1, f2, f3, re_t1, re_t2 = _koch_hill_coefficients_scalar(float(phi))
+    else:
+        f0, f1, f2, f3, re_t1, re_t2 = _koch_hill_coefficients(np.asarray(phi, dtype=float))
+    linear = f2 + f3 * re
+    if scalar:   # one phi: only its own branch is needed
+        if phi <= 0.01:
+            return np.where(re <= re_t1, 1.0 + 3.0 / 8.0 * re, linear)
+        return np.where(re <= re_t2, f0 + f1 * re**2, linear)
     dilute = np.where(re <= re_t1, 1.0 + 3.0 / 8.0 * re, linear)
     moderate = np.where(re <= re_t2, f0 + f1 * re**2, linear)
     return np.where(phi <= 0.01, dilute, moderate)

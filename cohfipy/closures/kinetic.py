@@ -53,9 +53,8 @@ def _sonine_c_star(e, sonine):
 
     CLOSURES.md s1.1 line 72; MFIX calc_mu_s.f:943-944, kintheory_mod.f:533-534.
     """
-    e = np.asarray(e, dtype=float)
     if not sonine:
-        return np.zeros_like(e)
+        return np.zeros_like(np.asarray(e, dtype=float))
     return 32.0 * (1.0 - e) * (1.0 - 2.0 * e * e) / (81.0 - 17.0 * e + 30.0 * e * e * (1.0 - e))
 
 
@@ -125,8 +124,8 @@ def cooling_rate(phi, theta, d, e, g0, *, sonine=True):
     Parameters: phi [-], theta [m^2 s^-2], d [m], e [-], g0 [-]; ``sonine=False`` sets c* = 0.
     The energy sink in the theta equation is (3/2) rho_s phi theta zeta0 [W m^-3] (s1.3).
     """
-    phi, theta, d, e, g0 = _as_float_arrays(phi, theta, d, e, g0)
-    return _zeta0(phi, theta, d, g0, e, _sonine_c_star(e, sonine))
+    # no up-front broadcasting: numpy scalars stay scalars (hundreds of calls per homogeneous run)
+    return _zeta0(phi, theta, d, g0, e, _sonine_c_star(e, sonine)) + 0.0 * (phi + theta + d + e + g0)
 
 
 @closure("kinetic")
