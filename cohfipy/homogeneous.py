@@ -51,8 +51,9 @@ class HomogeneousODE:
     :meth:`Physics.stacked` batch whose constants are (k, 1) columns.
     """
 
-    def __init__(self, physics: Physics, phi):
+    def __init__(self, physics: Physics, phi, on_time=None):
         self.physics = physics
+        self.on_time = on_time   # progress callback, called with each t the integrator visits
         self.k = np.size(phi)
         self.phi = np.reshape(np.asarray(phi, dtype=float), (self.k, 1)) if self.k > 1 else float(phi)
         self.n_ref = self.phi / physics.v_1                 # singlet-equivalent density [m^-3]
@@ -85,6 +86,8 @@ class HomogeneousODE:
         return src, theta
 
     def __call__(self, t, z):
+        if self.on_time is not None:
+            self.on_time(t)
         src, theta = self.sources(z)
         # (3/2) rho_s phi dtheta/dt = energy source (phi is constant in 0-D)
         dlntheta = src.energy / (1.5 * self.physics.rho_s * self.phi * theta)
@@ -163,11 +166,12 @@ def batch_key(scene: Scene):
             scene.end_time, scene.numerics)
 
 
-def run_batch(scenes: list) -> list:
+def run_batch(scenes: list, *, on_time=None) -> list:
     """Integrate k scenes that differ only in numbers (materials, cohesion, phi, theta0) as one
     vectorised stiff system with a block-diagonal Jacobian: a sweep costs little more than one
     scene. The common step size is set by the hardest scene, so each result matches its own run
-    to the integrator's tolerance. Returns one :class:`HomogeneousResult` per scene."""
+    to the integrator's tolerance. Returns one :class:`HomogeneousResult` per scene.
+    ``on_time(t)`` is called as the integration advances (progress bars)."""
     start = time.perf_counter()
     if len({batch_key(s) for s in scenes}) != 1:
         raise ValueError("run_batch: scenes differ in closures, options, gas, end_time or numerics")
@@ -175,7 +179,7 @@ def run_batch(scenes: list) -> list:
     physics = [Physics(s) for s in scenes]
     batch = physics[0] if len(scenes) == 1 else Physics.stacked(physics)
     ode = HomogeneousODE(batch, np.array([s.solids_fraction for s in scenes]) if len(scenes) > 1
-                         else first.solids_fraction)
+                         else first.solids_fraction, on_time=on_time)
     t_eval = np.linspace(0.0, first.end_time, first.numerics.samples)
     rtol = first.numerics.rtol
     method = first.numerics.method

@@ -27,9 +27,9 @@ def run_report(args) -> dict:
     return {**point, **result.report, "stats": result.stats}
 
 
-def run_reports(chunk) -> list:
+def run_reports(chunk, on_time=None) -> list:
     """Picklable worker for sweeps: a list of (point, scene, kind) sharing one batch key, run as
-    one vectorised homogeneous integration -> one row per point."""
+    one vectorised homogeneous integration -> one row per point. ``on_time(t)``: progress."""
     from . import homogeneous
 
     from .errors import RunError
@@ -37,7 +37,7 @@ def run_reports(chunk) -> list:
     if len(chunk) == 1:
         return [run_report(chunk[0])]
     try:
-        results = homogeneous.run_batch([scene for _, scene, _ in chunk])
+        results = homogeneous.run_batch([scene for _, scene, _ in chunk], on_time=on_time)
     except RunError:
         # one hard scene stops the whole batch: run each alone so only the bad one fails
         return [_row_or_error(task) for task in chunk]

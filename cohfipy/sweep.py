@@ -31,10 +31,18 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
     tasks = [(point, scene, kind) for point, scene in sweep.scenes(base)]
     rows: list = [None] * len(tasks)
     csv_path = os.path.join(out_dir, f"{sweep.name}.csv") if out_dir else None
-    bar = tqdm(total=len(tasks), desc=sweep.name, disable=not progress, unit="scene")
+    bar = tqdm(total=len(tasks), desc=sweep.name, disable=not progress, unit="scene",
+               bar_format="{l_bar}{bar}| {n:.1f}/{total} scenes [{elapsed}<{remaining}]")
     failures = []
 
     chunks = batches(tasks, jobs) if batch else [[i] for i in range(len(tasks))]
+
+    shown = [0.0]   # scenes' worth of progress shown on the bar
+
+    def advance(to):
+        if to > shown[0]:
+            bar.update(to - shown[0])
+            shown[0] = to
 
     def finished(chunk, chunk_rows):
         for i, row in zip(chunk, chunk_rows):
@@ -42,15 +50,19 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
                 failures.append((tasks[i][0], row["error"]))
             else:
                 rows[i] = row
-        bar.update(len(chunk))
+        advance(float(sum(r is not None for r in rows) + len(failures)))
         if csv_path:
             io.write_csv([r for r in rows if r is not None], csv_path)
 
     try:
         if executor is None and jobs == 1:
+            end_time = base.end_time
             for chunk in chunks:
+                before = shown[0]
+                # a batch advances the bar by its share of simulated time (monotone)
+                on_time = (lambda t, b=before, n=len(chunk): advance(b + n * min(t / end_time, 1.0) * 0.999))
                 try:
-                    finished(chunk, run_reports([tasks[i] for i in chunk]))
+                    finished(chunk, run_reports([tasks[i] for i in chunk], on_time=on_time))
                 except RunError as exc:
                     failures.append((tasks[chunk[0]][0], str(exc)))
         else:

@@ -116,12 +116,12 @@ def test_failing_point_loses_nothing_already_computed(models_dir, tmp_path, monk
 
     real = hom.run_batch
 
-    def flaky(scenes):
+    def flaky(scenes, **kwargs):
         if any(s.cohesion.v_a_crit == 0.45e-2 for s in scenes):
             if len(scenes) > 1:
                 raise RunError("batch failed")
             raise RunError("integrator stopped at t = 0.1 s: step size too small")
-        return real(scenes)
+        return real(scenes, **kwargs)
 
     monkeypatch.setattr(hom, "run_batch", flaky)
     out = tmp_path / "case1"
@@ -133,3 +133,14 @@ def test_failing_point_loses_nothing_already_computed(models_dir, tmp_path, monk
     rows = json.loads((out / "case1.json").read_text())["rows"]
     assert [r["cohesion.v_a_crit"] for r in rows] == [0.22e-2, 0.34e-2, 0.59e-2]
     assert (out / "case1.csv").read_text().count("\n") == 4
+
+
+def test_run_out_writes_time_series(models_dir, tmp_path, capsys):
+    import csv
+
+    assert main(["run", os.path.join(models_dir, "riser.py"), "--set", "end_time=0.4", "--out", str(tmp_path)]) == 0
+    with open(tmp_path / "riser_series.csv") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 401 and float(rows[-1]["time"]) == pytest.approx(0.4)
+    assert float(rows[0]["agglomerate_fraction"]) == 0.0 < float(rows[-1]["agglomerate_fraction"])
+    assert (tmp_path / "riser_series.png").stat().st_size > 5000
