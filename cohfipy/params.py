@@ -145,6 +145,9 @@ class Options:
     collision_rates: str = "events"          #: 'events' (kinetic theory) or 'seed-literal' (Eqs. 5-6)
     gas_velocity_kind: str = "interstitial"  #: how gas.velocity is measured (MODEL.md s3)
     chi_derivative: str = "mfix"             #: GD99 mu_k* factor (CLOSURES.md 1.6a)
+    #: MFIX's extra gas-solid GD_99 terms (CLOSURES.md s1.4): drag-reduced viscosity/conductivity and
+    #: the Koch-Sangani slip production of granular energy; not in the seed's Eq. 25, so off
+    mfix_gas_terms: bool = False
     steady_tolerance: float = 1e-3           #: max relative change over the last quarter for 'steady'
 
     def __post_init__(self):
@@ -154,6 +157,8 @@ class Options:
             if getattr(self, name) not in allowed:
                 raise InputError(f"options.{name}", getattr(self, name), f"must be one of {', '.join(allowed)}")
         _within("options.steady_tolerance", self.steady_tolerance, 0.0, 1.0)
+        if not isinstance(self.mfix_gas_terms, bool):
+            raise InputError("options.mfix_gas_terms", self.mfix_gas_terms, "must be true or false")
 
 
 @dataclass(frozen=True)

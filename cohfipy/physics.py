@@ -15,7 +15,8 @@ import numpy as np
 
 from . import closures as registry
 from .closures.cohesion import collision_rates
-from .closures.kinetic import KineticCoefficients
+from .closures.exchange import koch_sangani_slip_source
+from .closures.kinetic import KineticCoefficients, gas_modified_transport
 from .closures.radial import carnahan_starling_derivative, carnahan_starling_g0
 from .params import G_ACCEL, Scene
 
@@ -43,7 +44,7 @@ class Local:
     beta_2: np.ndarray
     k_21: np.ndarray       # singlet-doublet drag coefficient [kg m^-3 s^-1]
     zeta0: np.ndarray      # zeroth-order cooling rate [s^-1]
-    j_gas: np.ndarray      # gas-solid fluctuation exchange [W m^-3]
+    j_gas: np.ndarray      # net gas-solid fluctuation exchange (sink) [W m^-3]
     kinetic: Optional[KineticCoefficients]  # Garzo-Dufty set at total phi, d_1, <e_eff> (transport=True)
 
 
@@ -146,9 +147,14 @@ class Physics:
             kin = self.kinetic(phi, theta, self.d_1, self.rho_s, coh.e_eff, g0,
                                carnahan_starling_derivative(phi), chi_derivative=self.options.chi_derivative)
             zeta0 = kin.zeta0
+            if self.options.mfix_gas_terms and self.has_gas:
+                kin = gas_modified_transport(kin, phi, theta, self.d_1, self.rho_s, g0, beta_1 + beta_2)
         else:
             kin, zeta0 = None, fast(phi, theta, self.d_1, coh.e_eff, g0)
         j_gas = self.exchange(beta_1, beta_2, theta)
+        if self.options.mfix_gas_terms and self.has_gas:   # slip production counts as negative J_gas
+            j_gas = j_gas - (koch_sangani_slip_source(phi_1, slip_1, self.d_1, g0, self.mu_g, self.rho_s, theta)
+                             + koch_sangani_slip_source(phi_2, slip_2, self.d_2, g0, self.mu_g, self.rho_s, theta))
         return Local(phi_1, phi_2, phi, 1.0 - phi, g0_11, g0_12, coh.s_agg, coh.s_brk, coh.e_eff,
                      n_11, n_12, n_11 * coh.s_agg, n_12 * coh.s_brk, beta_1, beta_2, k_21, zeta0, j_gas, kin)
 

@@ -228,3 +228,25 @@ def garzo_dufty_1999_no_sonine(phi, theta, d, rho_s, e, g0, dg0_dphi, *, chi_der
 # closure's ``cooling_rate`` attribute when it has one, the full closure otherwise.
 garzo_dufty_1999.cooling_rate = cooling_rate
 garzo_dufty_1999_no_sonine.cooling_rate = lambda phi, theta, d, e, g0: cooling_rate(phi, theta, d, e, g0, sonine=False)
+
+
+def gas_modified_transport(kin: KineticCoefficients, phi, theta, d, rho_s, g0, beta) -> KineticCoefficients:
+    """Drag-reduced viscosity and conductivity that MFIX applies in gas-solid GD_99 runs (SWITCH = 1).
+
+    CLOSURES.md s1.4 (MFIX calc_mu_s.f:963-1017, its non-dilute branch): with eta0 and kappa0 the
+    dilute prefactors and beta the total gas-solid drag coefficient [kg m^-3 s^-1],
+    mu_star = rho_s phi g0 theta eta0 / (rho_s phi g0 theta + 2 beta eta0/(rho_s phi)) and
+    kappa_star = rho_s phi g0 theta kappa0 / (rho_s phi g0 theta + 1.2 beta kappa0/(rho_s phi));
+    mu_s and mu_b scale by mu_star/eta0, kappa_theta and mu_n by kappa_star/kappa0. beta -> 0
+    returns ``kin`` unchanged. Not in the seed's Eq. 25 (UNVERIFIED for its Fluent runs): off by
+    default (option ``mfix_gas_terms``).
+    """
+    m = rho_s * np.pi * d**3 / 6.0
+    eta0 = (5.0 / 16.0) * m * np.sqrt(theta / np.pi) / d**2
+    kappa0 = 3.75 * eta0
+    dense = rho_s * phi * g0 * theta
+    r_mu = dense / (dense + 2.0 * beta * eta0 / (rho_s * phi))
+    r_k = dense / (dense + 1.2 * beta * kappa0 / (rho_s * phi))
+    mu_s, mu_b = kin.mu_s * r_mu, kin.mu_b * r_mu
+    return KineticCoefficients(kin.pressure, mu_s, mu_b, mu_b - (2.0 / 3.0) * mu_s, kin.kappa_theta * r_k,
+                               kin.mu_n * r_k, kin.zeta0, kin.zeta_U, kin.c_star)
