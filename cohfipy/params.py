@@ -165,7 +165,7 @@ class Options:
 class Numerics:
     """Integrator settings of the homogeneous scene."""
 
-    rtol: float = 1e-6      #: relative tolerance of the stiff integrator [-] (benchmarks/homogeneous.py)
+    rtol: float = 1e-4      #: relative tolerance of the stiff integrator [-] (benchmarks/homogeneous.py)
     #: scipy solve_ivp method for the stiff ODEs; "auto": LSODA for one scene, BDF for a batched
     #: sweep (its sparse block Jacobian); the choice comes from benchmarks/homogeneous.py
     method: str = "auto"

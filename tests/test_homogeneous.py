@@ -144,7 +144,9 @@ def test_batched_sweep_matches_individual_runs(models_dir):
     import os
 
     m = cf.load_model(os.path.join(models_dir, "case2.py"))
-    scenes = [s for _, s in m.sweep.scenes(m.scene)][::3]
+    # tight tolerance: phi = 0.00225 is still drifting at t = 2 s, so its end state carries the
+    # integration error itself (2e-5 at the default rtol 1e-4)
+    scenes = [dataclasses.replace(s, numerics=cf.Numerics(rtol=1e-7)) for _, s in m.sweep.scenes(m.scene)][::3]
     together = homogeneous.run_batch(scenes)
     for scene, res in zip(scenes, together):
         alone = homogeneous.run(scene)
