@@ -144,3 +144,17 @@ def test_run_out_writes_time_series(models_dir, tmp_path, capsys):
     assert len(rows) == 401 and float(rows[-1]["time"]) == pytest.approx(0.4)
     assert float(rows[0]["agglomerate_fraction"]) == 0.0 < float(rows[-1]["agglomerate_fraction"])
     assert (tmp_path / "riser_series.png").stat().st_size > 5000
+
+
+def test_case1_driven_by_hamaker_constants(models_dir, tmp_path, capsys):
+    """Case I from material properties: the four Hamaker constants give the paper's v_a,crit."""
+    out = tmp_path / "hamaker"
+    assert main(["sweep", os.path.join(models_dir, "case1_hamaker.py"), "--out", str(out), "--no-progress",
+                 "--set", "end_time=0.3"]) == 0
+    rows = json.loads((out / "case1_hamaker.json").read_text())["rows"]
+    got = [r["v_a_crit"] for r in rows]
+    # the constants are given to 5 digits; v_a,crit ~ A^0.83, so 1e-4 relative is ample
+    assert got == pytest.approx([0.22e-2, 0.34e-2, 0.45e-2, 0.59e-2], rel=1e-4)
+    assert all(r["v_b_crit"] == pytest.approx(1.502 * r["v_a_crit"], rel=1e-12) for r in rows)
+    f = [r["agglomerate_fraction"] for r in rows]
+    assert f == sorted(f)
