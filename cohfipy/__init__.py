@@ -9,6 +9,7 @@ Declare a scene, run it, read the report::
 Homogeneous scenes never import FiPy.
 """
 from . import closures
+from .collision import Roughness
 from .errors import InputError, RunError
 from .model import Figure, Sweep, load_model
 from .params import Box, Cohesion, Gas, Numerics, Options, Particles, Scene, apply_settings
@@ -16,4 +17,4 @@ from .scenes import run_scene as run
 
 __version__ = "0.1.0"
 __all__ = ["Box", "Cohesion", "Figure", "Gas", "InputError", "Numerics", "Options", "Particles",
-           "RunError", "Scene", "Sweep", "apply_settings", "closures", "load_model", "run"]
+           "Roughness", "RunError", "Scene", "Sweep", "apply_settings", "closures", "load_model", "run"]

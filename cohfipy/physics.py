@@ -178,16 +178,6 @@ class Physics:
         return Sources(-2.0 * loc.r_agg + 2.0 * loc.r_brk, loc.r_agg - loc.r_brk,
                        mom_1, mom_2, mom_g, energy, loc)
 
-    # ------------------------------------------------------------------------------------------
-    def initial_number_densities(self, phi):
-        """All singlets: n_1 = phi / V_1, n_2 = 0 [m^-3]."""
-        return phi / self.v_1, 0.0 * phi
-
-    def describe(self) -> dict:
-        return dict(d_1=self.d_1, d_2=self.d_2, d_12=self.d_12, m_1=self.m_1,
-                    v_a_crit=self.v_a_crit, v_b_crit=self.v_b_crit,
-                    hamaker=self.cohesion.hamaker)
-
 
 def _pair(a, b):
     """a and b stacked along a new leading axis (broadcast first if their shapes differ)."""
