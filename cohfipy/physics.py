@@ -79,7 +79,6 @@ class Physics:
         self.e_int = p.e_int
         self.v_a_crit = c.v_a_crit
         self.v_b_crit = c.v_b_crit
-        self.gas = scene.gas
         self.has_gas = scene.gas is not None
         self.rho_g = scene.gas.rho if self.has_gas else 0.0      # [kg m^-3]
         self.mu_g = scene.gas.mu if self.has_gas else 0.0        # [Pa s]

@@ -5,7 +5,7 @@ periodic FiPy fields and the stability-based selection (MODEL.md s4) plug in her
 """
 from __future__ import annotations
 
-from .errors import InputError
+from .errors import InputError, RunError
 from .params import Scene
 
 SCENE_KINDS = ("homogeneous",)
@@ -32,8 +32,6 @@ def run_reports(chunk, on_time=None) -> list:
     one vectorised homogeneous integration -> one row per point. ``on_time(t)``: progress."""
     from . import homogeneous
 
-    from .errors import RunError
-
     if len(chunk) == 1:
         return [run_report(chunk[0])]
     try:
@@ -45,8 +43,6 @@ def run_reports(chunk, on_time=None) -> list:
 
 
 def _row_or_error(task) -> dict:
-    from .errors import RunError
-
     try:
         return run_report(task)
     except RunError as exc:
