@@ -1,19 +1,21 @@
 """Where the field solver fails: a numerical stability map over time step x cell count x scheme.
 
-    python benchmarks/numerical_stability.py [--end-time 0.1]
+    python benchmarks/numerical_stability.py
 
-For one case the analysis calls stable on the paper's grid (phi = 0.00225) and one it calls
-unstable (phi = 0.04), the 1-D column of the paper's height runs from the homogeneous steady state
-plus the fastest (or least damped) resolved vertical eigenmode of the analysis at 1e-4 of n_1 and
-1e-7 noise, at fixed time steps dt (CFL not limiting) on 28 ... 224 cells, with each convection
-scheme offered (numerics.convection). Each run is classified:
+For one case the analysis calls stable on the paper's grid (phi = 0.00225, run 0.1 s) and one it
+calls unstable (phi = 0.04, run 0.4 s: the growing waves reach their nonlinear plugs), the 1-D
+column of the paper's height runs from the homogeneous steady state plus the fastest (or least
+damped) resolved vertical eigenmode of the analysis at 1e-4 of n_1 and 1e-7 noise, at fixed time
+steps dt (CFL not limiting) on 28 ... 224 cells, with each convection scheme offered
+(numerics.convection). Each run is classified:
 
 * diverged          - the run stopped (a non-finite value, a solve that failed at the smallest step);
 * sweep limit       - some step ended at numerics.sweeps without meeting the tolerance;
 * clipping          - n or theta had to be clipped at zero (the scheme is not bounded there);
 * spurious          - the perturbation ends dominated by waves shorter than 4 cells;
 * linear            - the seeded mode (16 cells or more a wave; its amplitude in the FFT of
-                      n_1 + 2 n_2, fitted over the second half) grows or decays as the linear
+                      n_1 + 2 n_2, fitted over the second half of its linear phase: until any
+                      wave reaches 1e-2 of the mean) grows or decays as the linear
                       analysis on that grid and scheme says, taken through implicit Euler at that
                       dt (Re of -ln(1 - s dt)/dt), within 20 % of max(|s|, 1 s^-1);
 * inaccurate        - none of the above, but off the linear prediction.
@@ -34,7 +36,8 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
 from _common import machine  # noqa: E402
 
-CASES = (0.00225, 0.04)
+CASES = {0.00225: 0.1, 0.04: 0.4}   # solids fraction [-]: end time [s]
+LINEAR_LIMIT = 1e-2                 # a wave above this fraction of the mean is no longer linear
 CELLS = (28, 56, 112, 224)
 STEPS = (2.5e-5, 1e-4, 4e-4, 1.6e-3)
 SCHEMES = ("upwind", "central")
@@ -98,8 +101,14 @@ def one_run(phi, cells, dt, scheme, end_time, base):
     row.update(mode=j, mode_predicted=float(predicted[j - 1]))
     if history and all(np.all(np.isfinite(h[1])) for h in history):
         t = np.array([h[0] for h in history])
-        amp = np.abs(np.array([np.fft.rfft(h[1])[j] for h in history]))
-        late = t >= 0.5 * t[-1]
+        spectra = np.abs(np.array([np.fft.rfft(h[1]) for h in history])) * 2 / cells / (base.n_1 + 2 * base.n_2)
+        amp = spectra[:, j]
+        nonlinear = np.flatnonzero(spectra[:, 1:].max(axis=1) > LINEAR_LIMIT)
+        t_linear = t[nonlinear[0]] if nonlinear.size else t[-1]
+        late = (t >= 0.5 * t_linear) & (t <= t_linear)
+        row["linear_until_s"] = float(t_linear)
+        v_1 = np.pi * scene.particles.d ** 3 / 6                    # singlet volume [m^3]
+        row["phi_range"] = [float(phi + v_1 * np.min(history[-1][1])), float(phi + v_1 * np.max(history[-1][1]))]
         row["measured_growth"] = float(np.polyfit(t[late], np.log(np.maximum(amp[late], 1e-300)), 1)[0])
         row["mode_error"] = float(abs(row["measured_growth"] - predicted[j - 1]) / max(abs(predicted[j - 1]), 1.0))
         spec = np.abs(np.fft.rfft(history[-1][1])) ** 2
@@ -122,7 +131,7 @@ def classify(row) -> str:
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--end-time", type=float, default=0.1)
+    ap.add_argument("--end-time", type=float, default=None, help="one end time for both cases [s]")
     ap.add_argument("--out", default=os.path.join(HERE, "results"))
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
@@ -130,17 +139,18 @@ def main(argv=None):
     from cohfipy.stability import base_state
 
     rows = []
-    for phi in CASES:
+    for phi, end_time in CASES.items():
         base = base_state(cf.Scene(solids_fraction=phi))
         for scheme in SCHEMES:
             for cells in CELLS:
                 for dt in STEPS:
-                    row = one_run(phi, cells, dt, scheme, args.end_time, base)
+                    row = one_run(phi, cells, dt, scheme, args.end_time or end_time, base)
                     rows.append(row)
                     print(f"phi {phi:<7g} {scheme:<8} {cells:>4} cells dt {dt:.1e} (CFL {row['cfl']:.2f}): "
                           f"{row['class']:<11} measured {row.get('measured_growth') or float('nan'):8.3g} "
-                          f"predicted {row['predicted_growth']:8.3g} s^-1, {row['wall_s']:.1f} s", flush=True)
-    result = {"machine": machine(), "end_time": args.end_time, "classes": CLASSES, "runs": rows}
+                          f"predicted {row['mode_predicted']:8.3g} s^-1 (mode {row['mode']}), {row['wall_s']:.1f} s", flush=True)
+    result = {"machine": machine(), "end_time": args.end_time or CASES, "linear_limit": LINEAR_LIMIT,
+              "classes": CLASSES, "runs": rows}
     with open(os.path.join(args.out, "numerical_stability.json"), "w") as fh:
         json.dump(result, fh, indent=2)
     chart(rows, os.path.join(args.out, "numerical_stability.png"))
@@ -177,8 +187,8 @@ def chart(rows, path):
                 ax.set_ylabel("time step [s]")
     handles = [plt.Line2D([], [], marker="s", ls="", color=c, label=k, markersize=8) for k, c in colours.items()]
     fig.legend(handles=handles, loc="outside lower center", ncol=len(CLASSES), fontsize=7)
-    fig.suptitle("1-D field solver from the steady state + 1e-4 noise: class of each run "
-                 "(numbers: measured growth of the phi std [s^-1])", fontsize=8)
+    fig.suptitle("1-D field solver from the steady state + its fastest resolved mode at 1e-4: class of each run "
+                 "(numbers: measured growth of that mode [s^-1])", fontsize=8)
     fig.savefig(path)
 
 

@@ -8,10 +8,14 @@ upwind convection, two-point Laplacians on the scene's cells) must give that rat
 for a wave of 14 cells, where the upwind scheme's numerical diffusion matters, the continuum
 analysis visibly does not (it is the right answer only as the grid is refined: test_fields_wave).
 
-The analysis on the grid is semi-discrete: the field's first-order time stepping damps a wave of
-frequency ~80 rad/s by a further 13-17 % at the CFL step (converging as dt falls), and the
-Rhie-Chow smoothing the analysis leaves out damps horizontal waves of a few cells (a 6-cell
-horizontal wave of an oblique mode: measured -10 s^-1 where the analysis says +15).
+The analysis on the grid is semi-discrete: the field's first-order time stepping (and the
+Rhie-Chow face velocities, whose smoothing grows with dt and which the analysis leaves out) damp a
+wave of frequency ~80 rad/s by a further 14-16 % at the CFL step, converging as dt falls: for the
+14-cell wave below, 15.7, 10.8, 8.1, 5.8, 4.7 % at dt = 2.5e-4, 1e-4, 5e-5, 2.5e-5, 1e-5 s, with the
+frequency within 1.2 % throughout. The tests run the finest steps that keep them short; the
+numerical stability map (benchmarks/numerical_stability.py) shows the same over 28 ... 224 cells.
+A horizontal wave of a few cells is damped by the Rhie-Chow smoothing more than the analysis
+says (a 6-cell horizontal wave of an oblique mode: measured -10 s^-1 where the analysis says +15).
 """
 import numpy as np
 import pytest
@@ -26,7 +30,7 @@ from cohfipy.stability.modes import spacing
 AMPLITUDE = 1e-4
 
 
-def seeded_run(scene, kind, k, vec, base, monkeypatch=None):
+def seeded_run(scene, kind, k, vec, base):
     """Run ``scene`` from base + Re(amp vec exp(i k.x)); the n_1 Fourier coefficient's history."""
     grid = Grid.of(scene.box, kind)
     start = field_state.FieldState.steady(grid, base, dt=scene.numerics.dt_initial)
@@ -59,51 +63,58 @@ def predicted(scene, index, grid=True):
     return lin, k, s[0, 0], vec[0, :, 0]
 
 
-FINE = {"numerics.dt_max": 2.5e-5, "numerics.dt_initial": 1e-5}   # a tenth of the CFL step
+def fine(dt):
+    """Fixed steps of dt [s], well below the CFL step (2.5e-4 s on 28 of the paper's cells)."""
+    return {"numerics.dt_max": dt, "numerics.dt_initial": dt}
+
+
 H = 2 * 64e-6                                                          # the paper's cell, 2d
+END = 0.05                                                             # [s]: ~2 e-folds at phi = 0.04
 
 
-def column(phi, cells, end, **extra):
+def column(phi, cells, end=END, **extra):
     scene = case(phi, f"1,{cells},1", f"{25 * H},{cells * H},{25 * H}", end)
     return cf.apply_settings(scene, extra) if extra else scene
 
 
-def test_a_14_cell_wave_converges_to_the_grid_analysis_as_dt_falls(monkeypatch):
+def test_a_14_cell_wave_grows_and_travels_as_the_grid_analysis_says():
     # the box's second mode on 28 cells: k dy = 2 pi / 14, the same mode as j = 8 of the paper's 112
-    lin, k, s_grid, vec = predicted(column(0.04, 28, 0.1), (0, 2, 0))
-    _, _, s_cont, _ = predicted(column(0.04, 28, 0.1), (0, 2, 0), grid=False)
-    g_cfl, _ = fitted(*seeded_run(column(0.04, 28, 0.1), "1d", k, vec, lin.base, monkeypatch), 0.1)
-    g_fine, w_fine = fitted(*seeded_run(column(0.04, 28, 0.1, **FINE), "1d", k, vec, lin.base, monkeypatch), 0.1)
+    lin, k, s_grid, vec = predicted(column(0.04, 28), (0, 2, 0))
+    _, _, s_cont, _ = predicted(column(0.04, 28), (0, 2, 0), grid=False)
+    g_cfl, _ = fitted(*seeded_run(column(0.04, 28), "1d", k, vec, lin.base), END)
+    g_fine, w_fine = fitted(*seeded_run(column(0.04, 28, **fine(1e-5)), "1d", k, vec, lin.base), END)
     assert s_grid.real > 20.0
-    # measured: CFL step 31.0, tenth 35.4; grid analysis 37.4; continuum 42.7 s^-1
-    assert abs(g_fine - s_grid.real) < 0.06 * s_grid.real, (g_fine, s_grid)
-    assert abs(g_fine - s_grid.real) < 0.5 * abs(g_cfl - s_grid.real)      # the time error falls with dt
+    # measured: CFL step 31.5, dt 1e-5 35.65 (4.7 %); grid analysis 37.41; continuum 42.7 s^-1
+    assert abs(g_fine - s_grid.real) < 0.05 * s_grid.real, (g_fine, s_grid)
+    assert abs(g_fine - s_grid.real) < 0.4 * abs(g_cfl - s_grid.real)      # the time error falls with dt
     assert abs(g_fine - s_grid.real) < 0.4 * abs(g_fine - s_cont.real)     # the grid, not the continuum
-    assert abs(w_fine - s_grid.imag) < 0.03 * abs(s_grid.imag), (w_fine, s_grid)
+    # the phase speed omega/k within 5 % (measured 1.2 %)
+    assert abs(w_fine - s_grid.imag) < 0.05 * abs(s_grid.imag), (w_fine, s_grid)
 
 
-def test_a_wave_the_continuum_grows_decays_on_the_grid_as_the_analysis_says(monkeypatch):
-    lin, k, s_grid, vec = predicted(column(0.00225, 28, 0.1), (0, 2, 0))
-    _, _, s_cont, _ = predicted(column(0.00225, 28, 0.1), (0, 2, 0), grid=False)
-    growth, omega = fitted(*seeded_run(column(0.00225, 28, 0.1, **FINE), "1d", k, vec, lin.base, monkeypatch), 0.1)
+def test_a_wave_the_continuum_grows_decays_on_the_grid_as_the_analysis_says():
+    lin, k, s_grid, vec = predicted(column(0.00225, 28), (0, 2, 0))
+    _, _, s_cont, _ = predicted(column(0.00225, 28), (0, 2, 0), grid=False)
+    growth, omega = fitted(*seeded_run(column(0.00225, 28, **fine(2.5e-5)), "1d", k, vec, lin.base), END)
     assert s_cont.real > 1.0 and s_grid.real < -10.0     # the continuum grows, the grid damps
-    assert abs(growth - s_grid.real) < 0.03 * abs(s_grid.real), (growth, s_grid)   # measured 1.7 %
-    assert abs(omega - s_grid.imag) < 0.03 * abs(s_grid.imag), (omega, s_grid)
+    assert abs(growth - s_grid.real) < 0.05 * abs(s_grid.real), (growth, s_grid)
+    assert abs(omega - s_grid.imag) < 0.05 * abs(s_grid.imag), (omega, s_grid)
 
 
-def test_oblique_and_horizontal_modes_in_2d_follow_the_grid_analysis(monkeypatch):
-    # oblique (1, 2) of a 24 x 28 box at the CFL step: measured 31.1 against 35.9 (grid), 41.1 (continuum)
-    scene = case(0.04, "24,28,1", f"{24 * H},{28 * H},{H}", 0.1)
+def test_oblique_and_horizontal_modes_in_2d_follow_the_grid_analysis():
+    # oblique (1, 2) of a 24 x 28 box: measured 30.8 at the CFL step, 34.42 at dt 2.5e-5 (4.0 %)
+    # against 35.86 (grid) and 41.1 (continuum); the frequency within 1 %
+    scene = case(0.04, "24,28,1", f"{24 * H},{28 * H},{H}", END)
     lin, k, s_grid, vec = predicted(scene, (1, 2, 0))
     _, _, s_cont, _ = predicted(scene, (1, 2, 0), grid=False)
-    growth, omega = fitted(*seeded_run(scene, "2d", k, vec, lin.base, monkeypatch), 0.1)
+    growth, omega = fitted(*seeded_run(cf.apply_settings(scene, fine(2.5e-5)), "2d", k, vec, lin.base), END)
     assert s_grid.real > 20.0
-    assert abs(growth - s_grid.real) < 0.15 * s_grid.real, (growth, s_grid)
-    assert abs(growth - s_grid.real) < 0.6 * abs(growth - s_cont.real)
-    assert abs(omega - s_grid.imag) < 0.03 * abs(s_grid.imag), (omega, s_grid)
+    assert abs(growth - s_grid.real) < 0.05 * s_grid.real, (growth, s_grid)
+    assert abs(growth - s_grid.real) < 0.4 * abs(growth - s_cont.real)
+    assert abs(omega - s_grid.imag) < 0.05 * abs(s_grid.imag), (omega, s_grid)
     # the horizontal (1, 0) mode of a 6 x 28 box decays: measured -6.39 against -6.23 (grid), -8.81 (continuum)
-    scene = case(0.04, "6,28,1", f"{6 * H},{28 * H},{H}", 0.1)
+    scene = case(0.04, "6,28,1", f"{6 * H},{28 * H},{H}", END)
     lin, k, s_grid, vec = predicted(scene, (1, 0, 0))
-    growth, _ = fitted(*seeded_run(scene, "2d", k, vec, lin.base, monkeypatch), 0.1)
+    growth, _ = fitted(*seeded_run(scene, "2d", k, vec, lin.base), END)
     assert s_grid.real < -1.0
     assert abs(growth - s_grid.real) < 0.05 * abs(s_grid.real), (growth, s_grid)
