@@ -9,8 +9,9 @@ damped) resolved vertical eigenmode of the analysis at 1e-4 of n_1 and 1e-7 nois
 steps dt (CFL not limiting) on 28 ... 224 cells, with each convection scheme offered
 (numerics.convection). Each run is classified:
 
-* diverged          - the run stopped (a non-finite value, a solve that failed at the smallest step);
-* sweep limit       - some step ended at numerics.sweeps without meeting the tolerance;
+* sweep limit       - a step did not meet the sweep tolerance in numerics.sweeps sweeps (at a fixed
+                      dt the run stops there);
+* diverged          - the run stopped otherwise (a non-finite value, a linear solve that failed);
 * clipping          - n or theta had to be clipped at zero (the scheme is not bounded there);
 * spurious          - the perturbation ends dominated by waves shorter than 4 cells;
 * linear            - the seeded mode (16 cells or more a wave; its amplitude in the FFT of
@@ -118,10 +119,10 @@ def one_run(phi, cells, dt, scheme, end_time, base):
 
 
 def classify(row) -> str:
+    if row["error"] and "sweeps without convergence" in row["error"] or row["sweep_limit_steps"]:
+        return "sweep limit"
     if row["error"] or row.get("measured_growth") is None:
         return "diverged"
-    if row["sweep_limit_steps"]:
-        return "sweep limit"
     if row["clipped"]:
         return "clipping"
     if row["short_wave_fraction"] > 0.5:
@@ -133,8 +134,19 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--end-time", type=float, default=None, help="one end time for both cases [s]")
     ap.add_argument("--out", default=os.path.join(HERE, "results"))
+    ap.add_argument("--replot", action="store_true", help="classify and chart the runs of the JSON again")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
+    path = os.path.join(args.out, "numerical_stability.json")
+    if args.replot:
+        with open(path) as fh:
+            result = json.load(fh)
+        for row in result["runs"]:
+            row["class"] = classify(row)
+        with open(path, "w") as fh:
+            json.dump(result, fh, indent=2)
+        chart(result["runs"], path[:-5] + ".png")
+        return 0
     import cohfipy as cf
     from cohfipy.stability import base_state
 
@@ -151,9 +163,9 @@ def main(argv=None):
                           f"predicted {row['mode_predicted']:8.3g} s^-1 (mode {row['mode']}), {row['wall_s']:.1f} s", flush=True)
     result = {"machine": machine(), "end_time": args.end_time or CASES, "linear_limit": LINEAR_LIMIT,
               "classes": CLASSES, "runs": rows}
-    with open(os.path.join(args.out, "numerical_stability.json"), "w") as fh:
+    with open(path, "w") as fh:
         json.dump(result, fh, indent=2)
-    chart(rows, os.path.join(args.out, "numerical_stability.png"))
+    chart(rows, path[:-5] + ".png")
     print(f"results in {args.out}/numerical_stability.json")
     return 0
 
@@ -167,7 +179,7 @@ def chart(rows, path):
     colours = dict(zip(CLASSES, ("tab:green", "tab:olive", "tab:orange", "tab:purple", "tab:brown", "tab:red")))
     fig, axes = plt.subplots(len(CASES), len(SCHEMES), figsize=(9, 6.4), dpi=110, sharex=True, sharey=True,
                              layout="constrained")
-    for i, phi in enumerate(CASES):
+    for i, phi in enumerate(sorted({r["solids_fraction"] for r in rows})):
         for j, scheme in enumerate(SCHEMES):
             ax = axes[i][j]
             for r in rows:
@@ -176,6 +188,10 @@ def chart(rows, path):
                     g = r.get("measured_growth")
                     ax.annotate(f"{g:.3g}" if g is not None else "-", (r["cells"], r["dt"]), fontsize=6,
                                 ha="center", va="center", color="w")
+            mine = sorted((r["cells"], 0.5 * r["dt"] / r["cfl"]) for r in rows
+                          if r["solids_fraction"] == phi and r["scheme"] == scheme and r["cfl"] > 0)
+            if mine:   # the step the default numerics.cfl = 0.5 allows
+                ax.plot(*zip(*mine), "k--", lw=0.8, label="CFL 0.5 (default)")
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xticks(CELLS, [str(c) for c in CELLS])
@@ -186,7 +202,8 @@ def chart(rows, path):
             if j == 0:
                 ax.set_ylabel("time step [s]")
     handles = [plt.Line2D([], [], marker="s", ls="", color=c, label=k, markersize=8) for k, c in colours.items()]
-    fig.legend(handles=handles, loc="outside lower center", ncol=len(CLASSES), fontsize=7)
+    handles.append(plt.Line2D([], [], ls="--", color="k", lw=0.8, label="CFL 0.5 (the default)"))
+    fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=7)
     fig.suptitle("1-D field solver from the steady state + its fastest resolved mode at 1e-4: class of each run "
                  "(numbers: measured growth of that mode [s^-1])", fontsize=8)
     fig.savefig(path)

@@ -26,7 +26,7 @@ def check_scene(scene: Scene, kind: str):
     every field scene it may choose."""
     if kind not in SCENE_KINDS:
         raise InputError("--scene", kind, f"must be one of {', '.join(SCENE_KINDS)}")
-    from .fields.run import check
+    from .fields.checks import check
 
     if kind in FIELD_KINDS:
         check(scene, kind)

@@ -12,13 +12,13 @@ import dataclasses
 import math
 import os
 import time
-import warnings
 
 import numpy as np
 
 from .. import report as reporting
 from ..errors import InputError, RunError
 from ..physics import Physics
+from .checks import check
 from .coupling import Stepper
 from .grid import Grid
 from .state import FieldState
@@ -42,21 +42,6 @@ class FieldResult:
         if series:
             out["series"] = {"time": self.time.tolist(), **{k: np.asarray(v).tolist() for k, v in self.series.items()}}
         return out
-
-
-def check(scene, kind: str) -> Grid:
-    """Everything a field scene needs, checked before any work (InputError, exit 2)."""
-    if scene.gas is None:
-        raise InputError("gas", None, "field scenes need a gas phase; a gas-free scene runs homogeneous only")
-    grid = Grid.of(scene.box, kind)
-    num = scene.numerics
-    if num.dt_initial > scene.end_time:
-        raise InputError("numerics.dt_initial", num.dt_initial, f"must not exceed end_time = {scene.end_time:g} s")
-    finest = min(grid.spacing)
-    if finest < scene.particles.d:
-        warnings.warn(f"box.cells: cells of {finest:.3g} m are finer than a particle diameter "
-                      f"({scene.particles.d:.3g} m); the continuum model is not meant for that", stacklevel=2)
-    return grid
 
 
 def box_averages(state: FieldState, physics: Physics, scene) -> dict:
