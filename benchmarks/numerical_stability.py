@@ -95,7 +95,7 @@ def one_run(phi, cells, dt, scheme, end_time, base):
     except RunError as exc:
         failed, clipped = str(exc), 0
     wall = time.perf_counter() - wall
-    row = {"solids_fraction": phi, "cells": cells, "dt": dt, "scheme": scheme,
+    row = {"solids_fraction": phi, "cells": cells, "dt": dt, "scheme": scheme, "end_time": end_time,
            "predicted_growth": float(np.max(predicted)),
            "cfl": dt * max(abs(u) for u in base.u) * cells / scene.box.size[1], "wall_s": wall,
            "steps": len(history), "clipped": clipped, "sweep_limit_steps": sweeps_hit[0], "error": failed}
@@ -135,6 +135,8 @@ def main(argv=None):
     ap.add_argument("--end-time", type=float, default=None, help="one end time for both cases [s]")
     ap.add_argument("--out", default=os.path.join(HERE, "results"))
     ap.add_argument("--replot", action="store_true", help="classify and chart the runs of the JSON again")
+    ap.add_argument("--add", metavar="DT", type=float, nargs="+",
+                    help="run these time steps [s] too (upwind only) and merge them into the JSON")
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     path = os.path.join(args.out, "numerical_stability.json")
@@ -150,12 +152,16 @@ def main(argv=None):
     import cohfipy as cf
     from cohfipy.stability import base_state
 
-    rows = []
+    rows, steps, schemes = [], STEPS, SCHEMES
+    if args.add:
+        with open(path) as fh:
+            old = json.load(fh)
+        rows, steps, schemes = [r for r in old["runs"] if r["dt"] not in args.add], tuple(args.add), ("upwind",)
     for phi, end_time in CASES.items():
         base = base_state(cf.Scene(solids_fraction=phi))
-        for scheme in SCHEMES:
+        for scheme in schemes:
             for cells in CELLS:
-                for dt in STEPS:
+                for dt in steps:
                     row = one_run(phi, cells, dt, scheme, args.end_time or end_time, base)
                     rows.append(row)
                     print(f"phi {phi:<7g} {scheme:<8} {cells:>4} cells dt {dt:.1e} (CFL {row['cfl']:.2f}): "
@@ -172,6 +178,8 @@ def main(argv=None):
 
 def chart(rows, path):
     import matplotlib
+
+    from cohfipy.fields.checks import SAFE_DT
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -192,17 +200,21 @@ def chart(rows, path):
                           if r["solids_fraction"] == phi and r["scheme"] == scheme and r["cfl"] > 0)
             if mine:   # the step the default numerics.cfl = 0.5 allows
                 ax.plot(*zip(*mine), "k--", lw=0.8, label="CFL 0.5 (default)")
+            ax.axhline(SAFE_DT, color="k", ls=":", lw=0.8)
             ax.set_xscale("log")
             ax.set_yscale("log")
             ax.set_xticks(CELLS, [str(c) for c in CELLS])
             ax.minorticks_off()
-            ax.set_title(f"phi = {phi:g}, {scheme} convection", fontsize=8)
+            ends = {r.get("end_time") for r in rows if r["solids_fraction"] == phi}
+            ax.set_title(f"phi = {phi:g}, {scheme} convection" + (f", {ends.pop():g} s" if len(ends) == 1 else ""),
+                         fontsize=8)
             if i == len(CASES) - 1:
                 ax.set_xlabel("cells over the box height [-]")
             if j == 0:
                 ax.set_ylabel("time step [s]")
     handles = [plt.Line2D([], [], marker="s", ls="", color=c, label=k, markersize=8) for k, c in colours.items()]
     handles.append(plt.Line2D([], [], ls="--", color="k", lw=0.8, label="CFL 0.5 (the default)"))
+    handles.append(plt.Line2D([], [], ls=":", color="k", lw=0.8, label="dt_max (the default)"))
     fig.legend(handles=handles, loc="outside lower center", ncol=len(handles), fontsize=7)
     fig.suptitle("1-D field solver from the steady state + its fastest resolved mode at 1e-4: class of each run "
                  "(numbers: measured growth of that mode [s^-1])", fontsize=8)

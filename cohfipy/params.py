@@ -283,7 +283,7 @@ class Numerics:
     max_rhs_evaluations: int = 200000
     # ---- field scenes (1d/2d/3d); the homogeneous scene ignores these
     dt_initial: float = 1e-5       #: first time step [s]
-    dt_max: float = 1e-3           #: largest time step [s]
+    dt_max: float = 2.5e-4         #: largest time step [s]; inside the measured safe region (fields.checks.SAFE_DT)
     dt_min: float = 1e-9           #: below this a step that does not converge stops the run [s]
     cfl: float = 0.5               #: largest |U| dt / h of any phase on any face [-]
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]

@@ -143,6 +143,34 @@ def test_cells_finer_than_a_particle_warn():
         field_run.check(cf.apply_settings(cf.Scene(), {"box.cells": "100,112,1"}), "2d")
 
 
+def test_the_defaults_sit_inside_the_measured_safe_region_and_leaving_it_warns():
+    """The safe region is measured by benchmarks/numerical_stability.py (benchmarks/results/
+    numerical_stability.json: every upwind run at dt <= SAFE_DT followed the analysis, central
+    diverged on 112 cells); the defaults must lie inside it, and a scene outside says so."""
+    import json
+    import os
+    import warnings
+
+    from cohfipy.fields import checks
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        field_run.check(cf.Scene(), "1d")                      # the defaults: not a word
+    assert checks.outside_safe_region(cf.Scene().numerics) == []
+    with pytest.warns(UserWarning, match=r"numerics\.convection = central"):
+        field_run.check(cf.apply_settings(cf.Scene(), {"numerics.convection": "central"}), "1d")
+    with pytest.warns(UserWarning, match=r"numerics\.dt_max = 0\.001 s"):
+        field_run.check(cf.apply_settings(cf.Scene(), {"numerics.dt_max": 1e-3}), "1d")
+    # the limits are the map's: every upwind run at dt <= SAFE_DT followed the analysis
+    path = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "results", "numerical_stability.json")
+    with open(path) as fh:
+        runs = json.load(fh)["runs"]
+    inside = [r for r in runs if r["scheme"] == checks.SAFE_CONVECTION and r["dt"] <= checks.SAFE_DT]
+    assert inside and all(r["class"] == "linear" for r in inside)
+    assert any(r["class"] != "linear" for r in runs if r["dt"] > checks.SAFE_DT)
+    assert any(r["class"] in ("diverged", "sweep limit") for r in runs if r["scheme"] == "central")
+
+
 def test_horizontal_round_off_stays_round_off_in_2d():
     """The uniform riser in 2-D: nothing drives horizontal motion, and the sweeps must not amplify
     its round-off. With plain SIMPLE coefficients in the pressure correction (the neighbours'

@@ -11,6 +11,15 @@ import warnings
 from ..errors import InputError
 from .grid import Grid
 
+#: The safe region of the field solver, measured by the numerical stability map
+#: (benchmarks/numerical_stability.py, README "Where the field solver fails"): with upwind
+#: convection and time steps up to SAFE_DT every run on 28 ... 224 cells grew or decayed as the
+#: linear analysis says (within 20 % of max(|s|, 1 s^-1)); longer steps damp the slow waves of a
+#: near-neutral case by more (the time error grows ~0.5 s^-1 per ms of step). Central convection
+#: follows the analysis while the waves are small and diverges once they turn into plugs.
+SAFE_DT = 2.5e-4          # [s]
+SAFE_CONVECTION = "upwind"
+
 
 def check(scene, kind: str) -> Grid:
     """Everything a field scene needs, checked before any work (InputError, exit 2)."""
@@ -24,7 +33,23 @@ def check(scene, kind: str) -> Grid:
     if finest < scene.particles.d:
         warnings.warn(f"box.cells: cells of {finest:.3g} m are finer than a particle diameter "
                       f"({scene.particles.d:.3g} m); the continuum model is not meant for that", stacklevel=2)
+    for warning in outside_safe_region(num):
+        warnings.warn(warning, stacklevel=2)
     return grid
 
 
-__all__ = ["check"]
+def outside_safe_region(num) -> list[str]:
+    """One line for each way the numerics ``num`` leave the measured safe region (empty inside)."""
+    out = []
+    if num.convection != SAFE_CONVECTION:
+        out.append(f"numerics.convection = {num.convection}: outside the field solver's measured safe region "
+                   f"({SAFE_CONVECTION}); central convection diverged on 112 and 224 cells once the waves "
+                   "of an unstable case turned into plugs (README, 'Where the field solver fails')")
+    if num.dt_max > SAFE_DT:
+        out.append(f"numerics.dt_max = {num.dt_max:g} s: above {SAFE_DT:g} s, the largest step the numerical "
+                   "stability map found accurate; slow waves grow or decay by ~0.5 s^-1 per ms of step "
+                   "less than the model says (README, 'Where the field solver fails')")
+    return out
+
+
+__all__ = ["SAFE_CONVECTION", "SAFE_DT", "check", "outside_safe_region"]
