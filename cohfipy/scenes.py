@@ -32,7 +32,7 @@ def check_scene(scene: Scene, kind: str):
         check(scene, kind)
     elif kind == "auto" and scene.gas is not None:
         for candidate in ("1d", "2d") if scene.box.cells[0] > 1 else ("1d",):
-            check(scene, candidate)
+            check(scene, candidate, warn=False)
 
 
 def resolve(scene: Scene, kind: str):

@@ -161,6 +161,12 @@ def test_the_defaults_sit_inside_the_measured_safe_region_and_leaving_it_warns()
         field_run.check(cf.apply_settings(cf.Scene(), {"numerics.convection": "central"}), "1d")
     with pytest.warns(UserWarning, match=r"numerics\.dt_max = 0\.001 s"):
         field_run.check(cf.apply_settings(cf.Scene(), {"numerics.dt_max": 1e-3}), "1d")
+    # --scene auto checks its candidate field scenes quietly: it warns only if it runs one
+    from cohfipy.scenes import check_scene
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_scene(cf.apply_settings(cf.Scene(), {"numerics.convection": "central"}), "auto")
     # the limits are the map's: every upwind run at dt <= SAFE_DT followed the analysis
     path = os.path.join(os.path.dirname(__file__), "..", "benchmarks", "results", "numerical_stability.json")
     with open(path) as fh:

@@ -21,8 +21,10 @@ SAFE_DT = 2.5e-4          # [s]
 SAFE_CONVECTION = "upwind"
 
 
-def check(scene, kind: str) -> Grid:
-    """Everything a field scene needs, checked before any work (InputError, exit 2)."""
+def check(scene, kind: str, *, warn=True) -> Grid:
+    """Everything a field scene needs, checked before any work (InputError, exit 2); with ``warn``
+    also a warning for each way its numerics leave the safe region (``--scene auto`` checks its
+    candidates without: it warns only if it runs one)."""
     if scene.gas is None:
         raise InputError("gas", None, "field scenes need a gas phase; a gas-free scene runs homogeneous only")
     grid = Grid.of(scene.box, kind)
@@ -33,7 +35,7 @@ def check(scene, kind: str) -> Grid:
     if finest < scene.particles.d:
         warnings.warn(f"box.cells: cells of {finest:.3g} m are finer than a particle diameter "
                       f"({scene.particles.d:.3g} m); the continuum model is not meant for that", stacklevel=2)
-    for warning in outside_safe_region(num):
+    for warning in outside_safe_region(num) if warn else ():
         warnings.warn(warning, stacklevel=2)
     return grid
 
@@ -43,8 +45,9 @@ def outside_safe_region(num) -> list[str]:
     out = []
     if num.convection != SAFE_CONVECTION:
         out.append(f"numerics.convection = {num.convection}: outside the field solver's measured safe region "
-                   f"({SAFE_CONVECTION}); central convection diverged on 112 and 224 cells once the waves "
-                   "of an unstable case turned into plugs (README, 'Where the field solver fails')")
+                   f"({SAFE_CONVECTION}); with central convection every run on 112 and 224 cells stopped at the "
+                   "sweep limit once an unstable case's waves turned into plugs (README, 'Where the field "
+                   "solver fails')")
     if num.dt_max > SAFE_DT:
         out.append(f"numerics.dt_max = {num.dt_max:g} s: above {SAFE_DT:g} s, the largest step the numerical "
                    "stability map found accurate; slow waves grow or decay by ~0.5 s^-1 per ms of step "
