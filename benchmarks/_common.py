@@ -42,3 +42,22 @@ def machine() -> dict:
 
     return {"python": sys.version.split()[0], "numpy": numpy.__version__, "scipy": scipy.__version__,
             "cpus": os.cpu_count(), "platform": platform.platform()}
+
+
+def parser(doc: str, *, repeats=None):
+    """The argument parser every benchmark starts from: its docstring's first line, ``--out``
+    (the results folder) and, when it repeats timings, ``--repeats``."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    if repeats is not None:
+        ap.add_argument("--repeats", type=int, default=repeats)
+    ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
+    return ap
+
+
+def parse(ap, argv):
+    """Parsed arguments, with the results folder made."""
+    args = ap.parse_args(argv)
+    os.makedirs(args.out, exist_ok=True)
+    return args

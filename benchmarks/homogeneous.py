@@ -13,7 +13,6 @@ Targets from the issue: <= 20 ms per scene, <= 1 s for the whole sweep.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -28,7 +27,7 @@ from cohfipy import homogeneous  # noqa: E402
 from cohfipy.sweep import run_sweep  # noqa: E402
 
 sys.path.insert(0, HERE)
-from _common import median_time as timed  # noqa: E402
+from _common import median_time as timed, parse, parser  # noqa: E402
 
 KEYS = ("agglomerate_fraction", "entrainment_rate", "theta")
 
@@ -42,11 +41,7 @@ def sweep_scenes():
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--out", default=os.path.join(HERE, "results"))
-    args = ap.parse_args(argv)
-    os.makedirs(args.out, exist_ok=True)
+    args = parse(parser(__doc__, repeats=5), argv)
     result = {"machine": {"cpus": os.cpu_count(), "python": sys.version.split()[0]}}
 
     scene = cf.Scene()

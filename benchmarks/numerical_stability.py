@@ -25,7 +25,6 @@ Writes benchmarks/results/numerical_stability.json and .png (one panel per case 
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -35,7 +34,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from _common import machine  # noqa: E402
+from _common import machine, parse, parser  # noqa: E402
 
 CASES = {0.00225: 0.1, 0.04: 0.4}   # solids fraction [-]: end time [s]
 LINEAR_LIMIT = 1e-2                 # a wave above this fraction of the mean is no longer linear
@@ -131,14 +130,12 @@ def classify(row) -> str:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap = parser(__doc__)
     ap.add_argument("--end-time", type=float, default=None, help="one end time for both cases [s]")
-    ap.add_argument("--out", default=os.path.join(HERE, "results"))
     ap.add_argument("--replot", action="store_true", help="classify and chart the runs of the JSON again")
     ap.add_argument("--add", metavar="DT", type=float, nargs="+",
                     help="run these time steps [s] too (upwind only) and merge them into the JSON")
-    args = ap.parse_args(argv)
-    os.makedirs(args.out, exist_ok=True)
+    args = parse(ap, argv)
     path = os.path.join(args.out, "numerical_stability.json")
     if args.replot:
         with open(path) as fh:

@@ -15,7 +15,6 @@ Writes benchmarks/results/stability.json and stability.png.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import sys
@@ -27,7 +26,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine, median_time, time_commands  # noqa: E402
+from _common import machine, median_time, parse, parser, time_commands  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 CASE2 = os.path.join(ROOT, "models", "case2.py")
@@ -51,11 +50,7 @@ def per_wavevector(repeats) -> dict:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=5)
-    ap.add_argument("--out", default=os.path.join(HERE, "results"))
-    args = ap.parse_args(argv)
-    os.makedirs(args.out, exist_ok=True)
+    args = parse(parser(__doc__, repeats=5), argv)
     one = per_wavevector(args.repeats)
     print(f"one wavevector: QZ {one['qz_per_k_ms']:.2f} ms, batched {one['batched_per_k_ms']:.3f} ms "
           f"({one['modes']} modes in {one['batched_all_modes_ms']:.0f} ms)", flush=True)

@@ -12,7 +12,6 @@ Writes benchmarks/results/startup.json and startup.png.
 """
 from __future__ import annotations
 
-import argparse
 import json
 import os
 import shutil
@@ -21,7 +20,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine, time_commands  # noqa: E402
+from _common import machine, parse, parser, time_commands  # noqa: E402
 
 TARGETS = {"run riser": 1.5, "bad --set": 1.0}
 
@@ -41,11 +40,7 @@ def commands() -> dict:
 
 
 def main(argv=None):
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--repeats", type=int, default=9)
-    ap.add_argument("--out", default=os.path.join(HERE, "results"))
-    args = ap.parse_args(argv)
-    os.makedirs(args.out, exist_ok=True)
+    args = parse(parser(__doc__, repeats=9), argv)
     timings = time_commands(commands(), args.repeats, cwd=ROOT)
     floor = timings["floor: import numpy, scipy"]["median"]
     for name, t in timings.items():
