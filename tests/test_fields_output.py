@@ -4,6 +4,7 @@ import json
 import os
 import shutil
 import subprocess
+import sys
 import textwrap
 import xml.etree.ElementTree as ET
 
@@ -192,34 +193,68 @@ def test_series_stay_in_their_folder_and_xdmf_reads_back(tmp_path, monkeypatch, 
 
 
 # ---------------------------------------------------------------------------------- VTK's reader
-def test_vtk_xml_reader_opens_vtu_and_pvd(tmp_path):
-    vtk = pytest.importorskip("vtk", reason="the vtk Python module is not installed (optional)")
-    from vtk.util.numpy_support import vtk_to_numpy
+#: VTK's own XML readers on a PVD and its VTU frames; what they read goes to an npz for the test
+VTK_SCRIPT = textwrap.dedent("""
+    import sys
+    import numpy as np
+    from vtkmodules.util.numpy_support import vtk_to_numpy
+    from vtkmodules.vtkIOXML import vtkXMLUnstructuredGridReader
+    from vtkmodules.vtkIOXMLParser import vtkXMLDataParser
+    folder, pvd, out = sys.argv[1:4]
+    parser = vtkXMLDataParser()            # the PVD through VTK's XML parser (its reader is ParaView's)
+    parser.SetFileName(pvd)
+    assert parser.Parse() == 1
+    root = parser.GetRootElement()
+    collection = root.GetNestedElement(0)
+    entries = [collection.GetNestedElement(i) for i in range(collection.GetNumberOfNestedElements())]
+    got = {"root": np.array([root.GetName(), root.GetAttribute("type")]),
+           "timesteps": np.array([float(e.GetAttribute("timestep")) for e in entries])}
+    for i, entry in enumerate(entries):
+        reader = vtkXMLUnstructuredGridReader()
+        reader.SetFileName(folder + "/" + entry.GetAttribute("file"))
+        reader.Update()
+        grid = reader.GetOutput()
+        got[f"{i}/cells"] = np.array([grid.GetNumberOfCells(), grid.GetCellType(0)])
+        got[f"{i}/points"] = vtk_to_numpy(grid.GetPoints().GetData())
+        data = grid.GetCellData()
+        for a in range(data.GetNumberOfArrays()):
+            got[f"{i}/{data.GetArrayName(a)}"] = vtk_to_numpy(data.GetArray(a))
+    np.savez(out, **got)
+    print("READ", len(entries))
+""")
 
+
+def vtk_python():
+    """A Python with VTK's readers: this one when the vtk module is installed, else ParaView's
+    pvpython (Debian's python3-paraview, which .ci/run installs), else None."""
+    try:
+        import vtkmodules.vtkIOXML  # noqa: F401
+        return [sys.executable]
+    except ImportError:
+        return [shutil.which("pvpython")] if shutil.which("pvpython") else None
+
+
+def test_vtk_xml_reader_opens_vtu_and_pvd(tmp_path):
+    python = vtk_python()
+    if python is None:
+        pytest.skip("neither the vtk Python module nor pvpython (python3-paraview) is installed")
     states = [random_state("3d", seed=i, t=0.5 * i) for i in range(2)]
     for i, s in enumerate(states):
         output.write_vtu_frame(str(tmp_path), "f", s, i, v_1=V_1, shift=SHIFT)
-    # the PVD through VTK's XML parser (the PVD reader itself is ParaView's, not VTK's)
-    parser = vtk.vtkXMLDataParser()
-    parser.SetFileName(str(tmp_path / "f.pvd"))
-    assert parser.Parse() == 1
-    root = parser.GetRootElement()
-    assert root.GetName() == "VTKFile" and root.GetAttribute("type") == "Collection"
-    collection = root.GetNestedElement(0)
-    entries = [collection.GetNestedElement(i) for i in range(collection.GetNumberOfNestedElements())]
-    assert [float(e.GetAttribute("timestep")) for e in entries] == [s.t for s in states]
-    for entry, state in zip(entries, states):
-        reader = vtk.vtkXMLUnstructuredGridReader()
-        reader.SetFileName(str(tmp_path / entry.GetAttribute("file")))
-        reader.Update()
-        grid = reader.GetOutput()
-        assert grid.GetNumberOfCells() == state.grid.n
-        assert grid.GetCellType(0) == vtk.VTK_HEXAHEDRON
-        np.testing.assert_array_equal(vtk_to_numpy(grid.GetPoints().GetData()),
-                                      output.box_mesh(state.grid)[0])
+    (tmp_path / "read.py").write_text(VTK_SCRIPT)
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME")}
+    run = subprocess.run(python + [str(tmp_path / "read.py"), str(tmp_path), str(tmp_path / "f.pvd"),
+                                   str(tmp_path / "read.npz")], capture_output=True, text=True, timeout=120,
+                         cwd=tmp_path, env=env)
+    assert run.returncode == 0 and "READ 2" in run.stdout, run.stdout[-2000:] + run.stderr[-2000:]
+    got = np.load(tmp_path / "read.npz")
+    assert list(got["root"]) == ["VTKFile", "Collection"]
+    assert list(got["timesteps"]) == [s.t for s in states]
+    for i, state in enumerate(states):
+        assert list(got[f"{i}/cells"]) == [state.grid.n, 12]          # 12: VTK_HEXAHEDRON
+        np.testing.assert_array_equal(got[f"{i}/points"], output.box_mesh(state.grid)[0])
         for name, value in expected_fields(state).items():
-            np.testing.assert_allclose(vtk_to_numpy(grid.GetCellData().GetArray(name)), value,
-                                       rtol=1e-15, err_msg=name)
+            np.testing.assert_allclose(got[f"{i}/{name}"], value, rtol=1e-15, err_msg=name)
 
 
 # ---------------------------------------------------------------------------------- ParaView
