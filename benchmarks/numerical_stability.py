@@ -39,7 +39,7 @@ from _common import machine, parse, parser  # noqa: E402
 CASES = {0.00225: 0.1, 0.04: 0.4}   # solids fraction [-]: end time [s]
 LINEAR_LIMIT = 1e-2                 # a wave above this fraction of the mean is no longer linear
 CELLS = (28, 56, 112, 224)
-STEPS = (2.5e-5, 1e-4, 4e-4, 1.6e-3)
+STEPS = (2.5e-5, 1e-4, 2.5e-4, 4e-4, 1.6e-3)   # [s]; 2.5e-4 is the safe limit (cohfipy.fields.checks)
 SCHEMES = ("upwind", "central")
 CLASSES = ("linear", "inaccurate", "spurious", "clipping", "sweep limit", "diverged")
 
@@ -134,7 +134,8 @@ def main(argv=None):
     ap.add_argument("--end-time", type=float, default=None, help="one end time for both cases [s]")
     ap.add_argument("--replot", action="store_true", help="classify and chart the runs of the JSON again")
     ap.add_argument("--add", metavar="DT", type=float, nargs="+",
-                    help="run these time steps [s] too (upwind only) and merge them into the JSON")
+                    help="run these time steps [s] (again) and merge them into the JSON")
+    ap.add_argument("--schemes", nargs="+", choices=SCHEMES, default=list(SCHEMES), help="with --add: these schemes")
     args = parse(ap, argv)
     path = os.path.join(args.out, "numerical_stability.json")
     if args.replot:
@@ -153,7 +154,8 @@ def main(argv=None):
     if args.add:
         with open(path) as fh:
             old = json.load(fh)
-        rows, steps, schemes = [r for r in old["runs"] if r["dt"] not in args.add], tuple(args.add), ("upwind",)
+        steps, schemes = tuple(args.add), tuple(args.schemes)
+        rows = [r for r in old["runs"] if not (r["dt"] in steps and r["scheme"] in schemes)]
     for phi, end_time in CASES.items():
         base = base_state(cf.Scene(solids_fraction=phi))
         for scheme in schemes:

@@ -29,7 +29,7 @@ def check_scene(scene: Scene, kind: str):
     from .fields.checks import check
 
     if kind in FIELD_KINDS:
-        check(scene, kind)
+        check(scene, kind, warn=False)     # the field run warns as it starts (fields.run.run)
     elif kind == "auto" and scene.gas is not None:
         for candidate in ("1d", "2d") if scene.box.cells[0] > 1 else ("1d",):
             check(scene, candidate, warn=False)

@@ -146,7 +146,9 @@ def test_cells_finer_than_a_particle_warn():
 def test_the_defaults_sit_inside_the_measured_safe_region_and_leaving_it_warns():
     """The safe region is measured by benchmarks/numerical_stability.py (benchmarks/results/
     numerical_stability.json: every upwind run at dt <= SAFE_DT followed the analysis, central
-    diverged on 112 cells); the defaults must lie inside it, and a scene outside says so."""
+    stopped in the plugs); the defaults must lie inside it, and a scene outside says so. The
+    limits are checked against the committed map (a consistency check: the map itself is a
+    benchmark, re-run when the solver changes)."""
     import json
     import os
     import warnings
@@ -173,6 +175,7 @@ def test_the_defaults_sit_inside_the_measured_safe_region_and_leaving_it_warns()
         runs = json.load(fh)["runs"]
     inside = [r for r in runs if r["scheme"] == checks.SAFE_CONVECTION and r["dt"] <= checks.SAFE_DT]
     assert inside and all(r["class"] == "linear" for r in inside)
+    assert any(r["dt"] == checks.SAFE_DT for r in inside)       # the limit itself was run
     assert any(r["class"] != "linear" for r in runs if r["dt"] > checks.SAFE_DT)
     assert any(r["class"] in ("diverged", "sweep limit") for r in runs if r["scheme"] == "central")
 

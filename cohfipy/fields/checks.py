@@ -23,8 +23,9 @@ SAFE_CONVECTION = "upwind"
 
 def check(scene, kind: str, *, warn=True) -> Grid:
     """Everything a field scene needs, checked before any work (InputError, exit 2); with ``warn``
-    also a warning for each way its numerics leave the safe region (``--scene auto`` checks its
-    candidates without: it warns only if it runs one)."""
+    also a warning for each way its numerics leave the safe region (the field run warns as it
+    starts; cohfipy.scenes checks quietly before it, so a warning comes once, and only from a
+    field scene that runs)."""
     if scene.gas is None:
         raise InputError("gas", None, "field scenes need a gas phase; a gas-free scene runs homogeneous only")
     grid = Grid.of(scene.box, kind)
@@ -50,8 +51,9 @@ def outside_safe_region(num) -> list[str]:
                    "solver fails')")
     if num.dt_max > SAFE_DT:
         out.append(f"numerics.dt_max = {num.dt_max:g} s: above {SAFE_DT:g} s, the largest step the numerical "
-                   "stability map found accurate; slow waves grow or decay by ~0.5 s^-1 per ms of step "
-                   "less than the model says (README, 'Where the field solver fails')")
+                   "stability map found accurate; where the CFL limit allows such steps they damp slow waves "
+                   "by ~0.5 s^-1 per ms of step more than the linear analysis (README, 'Where the field "
+                   "solver fails')")
     return out
 
 
