@@ -10,26 +10,16 @@ from __future__ import annotations
 
 import argparse
 import os
-import re
 import sys
-import warnings
 
-from .errors import EXIT_BAD_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_RUN_FAILED, InputError, RunError
-
-EXIT_BROKEN_PIPE, EXIT_INTERNAL = 141, 1
+from .cli_common import Parser, attach_negative_numbers, guarded, load
+from .errors import EXIT_BAD_INPUT, EXIT_OK, InputError
 
 RESULT_ROWS = (   # key, display format (labels and units: cohfipy.report.QUANTITIES)
     ("agglomerate_fraction", "{:.5f}"), ("entrainment_rate", "{:.5g}"), ("theta", "{:.4e}"),
     ("slip_singlet", "{:.5f}"), ("slip_doublet", "{:.5f}"), ("e_eff", "{:.5f}"), ("s_agg", "{:.5f}"),
     ("s_brk", "{:.5f}"), ("v_a_crit", "{:.5g}"), ("v_b_crit", "{:.5g}"), ("hamaker", "{:.5g}"),
 )
-
-
-class _Parser(argparse.ArgumentParser):
-    """argparse with one-line errors and exit status 2."""
-
-    def error(self, message):
-        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message}\n")
 
 
 def format_report(report: dict) -> str:
@@ -59,22 +49,13 @@ def format_report(report: dict) -> str:
     return "\n".join(lines)
 
 
-def _load(args):
-    from .model import load_model
-    from .params import apply_settings
-
-    model = load_model(args.model)
-    scene = apply_settings(model.scene, args.set or [])
-    return model, scene
-
-
 def cmd_run(args) -> int:
     from . import io
     from .scenes import run_scene
 
     from .scenes import FIELD_KINDS, check_scene, resolve
 
-    model, scene = _load(args)   # every parameter is checked here, before any folder is made
+    model, scene = load(args)   # every parameter is checked here, before any folder is made
     check_scene(scene, args.scene)
     if args.restart is not None and args.scene not in FIELD_KINDS:
         raise InputError("--restart", args.restart, "only field scenes (--scene 1d|2d|3d) restart from a "
@@ -127,7 +108,7 @@ def cmd_sweep(args) -> int:
     from .params import apply_settings, check_jobs, parse_settings
 
     check_jobs(args.jobs)
-    model, _ = _load(args)
+    model, _ = load(args)
     if model.sweep is None:
         raise InputError("MODEL", args.model, "defines no 'sweep = cohfipy.Sweep(...)'")
     model.sweep.check_settings([key for key, _value in parse_settings(args.set or [])])
@@ -171,10 +152,10 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
     from .scenes import DEFAULT_KIND, SCENE_KINDS
 
-    parser = _Parser(prog="cohfipy", description="continuum simulation of lightly-cohesive particles in "
+    parser = Parser(prog="cohfipy", description="continuum simulation of lightly-cohesive particles in "
                                                  "gas-solid flows (see README.md)")
     parser.add_argument("--version", action="version", version=f"cohfipy {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser, metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser, metavar="COMMAND")
 
     def model_args(p):
         p.add_argument("model", help="model script defining 'scene' (e.g. models/riser.py)")
@@ -222,21 +203,6 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-_NEGATIVE_NUMBER = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$")
-
-
-def attach_negative_numbers(argv: list) -> list:
-    """``--hamaker -1e-19`` -> ``--hamaker=-1e-19``: argparse would read -1e-19 as an option, so
-    the bad value would never reach the check that names it and its allowed range."""
-    out = []
-    for token in argv:
-        if out and _NEGATIVE_NUMBER.match(token) and out[-1].startswith("--") and "=" not in out[-1]:
-            out[-1] = f"{out[-1]}={token}"
-        else:
-            out.append(token)
-    return out
-
-
 USAGE = "usage: cohfipy {run,sweep,closures,vcrit} ... (cohfipy --help for more)"
 
 
@@ -260,72 +226,6 @@ def main(argv=None) -> int:
     console = argv is None
     argv = list(sys.argv[1:] if argv is None else argv)
     return guarded(lambda: _main(argv), "cohfipy", console=console)
-
-
-def guarded(work, prog: str, *, console: bool = False) -> int:
-    """Run ``work()`` and turn whatever ends it into one line on stderr and an exit status.
-    NumPy's floating-point RuntimeWarnings are silenced (they would be extra lines; the runs check
-    their values themselves)."""
-    shown = set()
-
-    def one_line(message, category, *args, **kwargs):   # a user's warning: one line, once
-        text = str(message)
-        if text not in shown:
-            shown.add(text)
-            print(f"{prog}: warning: {text}", file=sys.stderr)
-
-    try:
-        try:
-            with warnings.catch_warnings():
-                warnings.filterwarnings("ignore", category=RuntimeWarning)
-                warnings.showwarning = one_line
-                return work()
-        except InputError as exc:
-            print(f"{prog}: error: {exc}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        except RunError as exc:
-            print(f"{prog}: run failed: {exc}; {_kept()}", file=sys.stderr)
-            return EXIT_RUN_FAILED
-        except KeyboardInterrupt:
-            print(f"{prog}: interrupted; {_kept()}", file=sys.stderr)
-            return EXIT_INTERRUPTED
-        except BrokenPipeError:
-            raise
-        except Exception as exc:   # noqa: BLE001 - a bug of ours: one line, the traceback on request
-            if os.environ.get("COHFIPY_DEBUG"):
-                raise
-            print(f"{prog}: internal error: {type(exc).__name__}: {exc} (a bug; please report it, "
-                  "with COHFIPY_DEBUG=1 for the traceback)", file=sys.stderr)
-            return EXIT_INTERNAL
-        finally:
-            if console:
-                _quiet_exit()
-    except BrokenPipeError:
-        # the reader went away: stop writing, quietly (Python would complain when flushing at exit)
-        try:
-            devnull = os.open(os.devnull, os.O_WRONLY)
-            os.dup2(devnull, sys.stdout.fileno())
-        except (OSError, ValueError):
-            pass
-        return EXIT_BROKEN_PIPE
-    except KeyboardInterrupt:   # a second Ctrl-C while reporting the first
-        return EXIT_INTERRUPTED
-
-
-def _kept() -> str:
-    from . import io
-
-    return io.kept_summary()
-
-
-def _quiet_exit():
-    """Once the work is over, a late Ctrl-C must not turn a finished run into a killed one."""
-    import signal
-
-    try:
-        signal.signal(signal.SIGINT, signal.SIG_IGN)
-    except (ValueError, OSError):   # not the main thread (main() called from a thread)
-        pass
 
 
 if __name__ == "__main__":

@@ -51,10 +51,10 @@ def format_table(rep: dict, name: str) -> str:
 
 def run(args) -> int:
     from . import io
-    from .cli import _load
+    from .cli_common import load
     from .stability.analysis import analyse
 
-    model, scene = _load(args)
+    model, scene = load(args)
     if scene.gas is None:
         from .errors import InputError
 

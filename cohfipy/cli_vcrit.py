@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import sys
 
 from .errors import InputError
@@ -145,10 +144,10 @@ def run(args) -> int:
 def main(argv=None) -> int:
     """Stand-alone entry point (``python -m cohfipy.cli_vcrit``), with the exit statuses and
     one-line errors of ``cohfipy`` (cohfipy.cli)."""
-    from .cli import _Parser, attach_negative_numbers, guarded
+    from .cli_common import Parser, attach_negative_numbers, guarded
 
     def work():
-        parser = _Parser(prog=PROG, description=DESCRIPTION)
+        parser = Parser(prog=PROG, description=DESCRIPTION)
         add_arguments(parser)
         try:
             args = parser.parse_args(attach_negative_numbers(list(sys.argv[1:] if argv is None else argv)))

@@ -28,3 +28,4 @@ class ClosureError(RunError):
 
 #: exit statuses of the command line (documented in the README)
 EXIT_OK, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
+EXIT_BROKEN_PIPE, EXIT_INTERNAL = 141, 1

@@ -23,7 +23,7 @@ import dataclasses
 import numpy as np
 
 from .linear import Linearization, base_state
-from .modes import FAMILIES, BASES, mode_at, scan, smallest_unstable
+from .modes import FAMILIES, BASES, fastest as fastest_admissible, mode_at, scan, smallest_unstable
 
 JUMP_PROBE = 1e-9   # relative offset of phi that probes a closure's jump [-]
 
@@ -218,7 +218,6 @@ def option_sensitivity(scene) -> list[dict]:
     each alternative of the model's options (the scene's own branch at a drag jump)."""
     from .. import homogeneous
     from ..params import apply_settings
-    from .maps import fastest
 
     rows = []
     for key, value in (("default", None),) + OPTION_ALTERNATIVES:
@@ -228,7 +227,7 @@ def option_sensitivity(scene) -> list[dict]:
         row = {"option": key, "value": value, "agglomerate_fraction": res.report["agglomerate_fraction"],
                "theta": res.report["theta"]}
         for basis in BASES:
-            rate, family, index = fastest(lin, scene.box, basis)
+            rate, family, index = fastest_admissible(lin, scene.box, basis)
             row[f"growth_rate_{basis}"], row[f"mode_{basis}"] = rate, [family, list(index or ())]
         row["scene_auto"] = decide(variant, res).kind
         rows.append(row)

@@ -8,22 +8,9 @@ from __future__ import annotations
 
 import dataclasses
 
-import numpy as np
-
 from .analysis import decide
 from .linear import Linearization, base_state
-from .modes import BASES, FAMILIES, scan
-
-
-def fastest(lin, box, basis) -> tuple:
-    """(growth rate [s^-1], family, index) of the fastest admissible mode on ``basis``."""
-    best = (-np.inf, None, None)
-    for family in FAMILIES:
-        sc = scan(lin, box, family, basis)
-        i = sc.fastest()
-        if i is not None and sc.s[i].real > best[0]:
-            best = (float(sc.s[i].real), family, tuple(int(v) for v in sc.index[i]))
-    return best
+from .modes import BASES, fastest
 
 
 def point_rows(scenes, points) -> list[dict]:
@@ -60,4 +47,4 @@ def plane(base, phis, v_crits) -> tuple:
     return scenes, points
 
 
-__all__ = ["fastest", "plane", "point_rows"]
+__all__ = ["plane", "point_rows"]

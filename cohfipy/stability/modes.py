@@ -144,5 +144,16 @@ def smallest_unstable(lin: Linearization, box, axis: int, basis: str, samples: i
     return None
 
 
+def fastest(lin, box, basis) -> tuple:
+    """(growth rate [s^-1], family, index) of the fastest admissible mode on ``basis``."""
+    best = (-np.inf, None, None)
+    for family in FAMILIES:
+        sc = scan(lin, box, family, basis)
+        i = sc.fastest()
+        if i is not None and sc.s[i].real > best[0]:
+            best = (float(sc.s[i].real), family, tuple(int(v) for v in sc.index[i]))
+    return best
+
+
 __all__ = ["FAMILIES", "BASES", "Mode", "FamilyScan", "indices", "wavevectors", "spacing", "scan", "mode_at",
-           "smallest_unstable", "describe_vector"]
+           "smallest_unstable", "describe_vector", "fastest"]
