@@ -1,3 +1,4 @@
+import dataclasses
 import importlib.util
 import os
 import pathlib
@@ -20,3 +21,12 @@ def example_beetstra():
 @pytest.fixture(scope="session")
 def models_dir():
     return MODELS
+
+
+def closure_outputs(result):
+    """The outputs of a closure result as a list of arrays: dataclass fields, tuple members or itself."""
+    if dataclasses.is_dataclass(result):
+        return [getattr(result, f.name) for f in dataclasses.fields(result)]
+    if isinstance(result, tuple):
+        return list(result)
+    return [result]

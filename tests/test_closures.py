@@ -47,6 +47,7 @@ def assert_printed(value, printed):
 # ------------------------------------------------------------------ drag laws under test
 
 from conftest import BEETSTRA_FILE  # noqa: E402,F401
+from conftest import closure_outputs  # noqa: E402
 from conftest import example_beetstra as _example_beetstra  # noqa: E402
 
 
@@ -787,14 +788,6 @@ def test_exchange_units_by_scaling(name):
 
 # ------------------------------------------------------------------ vectorisation, every closure
 
-def _outputs(result):
-    if dataclasses.is_dataclass(result):
-        return [getattr(result, f.name) for f in dataclasses.fields(result)]
-    if isinstance(result, tuple):
-        return list(result)
-    return [result]
-
-
 def _kinetic_args(phi, theta, e):
     return (phi, theta, D1, RHO_S, e, radial.carnahan_starling_g0(phi), radial.carnahan_starling_derivative(phi))
 
@@ -821,9 +814,9 @@ def test_vectorised_equals_scalar_loop(kind, name):
     # numpy's vectorised exp/log/pow may differ from the scalar path by an ulp: ROUND_OFF
     f = DRAG_LAWS[name] if kind == "drag" else registry.get(kind, name)
     columns, build = VECTOR_CASES[kind]
-    vector = _outputs(f(*build(*columns)))
+    vector = closure_outputs(f(*build(*columns)))
     for i in range(columns[0].size):
-        scalar = _outputs(f(*build(*(float(c[i]) for c in columns))))
+        scalar = closure_outputs(f(*build(*(float(c[i]) for c in columns))))
         assert len(scalar) == len(vector)
         for v, s in zip(vector, scalar):
             assert np.ndim(s) == 0

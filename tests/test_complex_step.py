@@ -27,7 +27,6 @@ The complex step itself is exact to ~1e-15. So |CS - FD| <= 1e-8 (|CS| + |f|/|x|
 of >~ 300, while a dropped imaginary part (CS = 0), a wrong branch or a derivative through the
 wrong formula fails by O(1).
 """
-import dataclasses
 import inspect
 import itertools
 import math
@@ -51,6 +50,7 @@ M1 = RHO_S * math.pi * D1**3 / 6
 M2 = 2 * M1
 
 from conftest import BEETSTRA_FILE  # noqa: E402,F401
+from conftest import closure_outputs  # noqa: E402
 from conftest import example_beetstra as _example_beetstra  # noqa: E402
 
 
@@ -174,15 +174,6 @@ CASES = _cases()
 ARGUMENT_CASES = [(label, arg) for label, (_, states, _) in sorted(CASES.items()) for arg in states[0]]
 
 
-def _outputs(result):
-    """The outputs of a closure result as a list of arrays: dataclass fields, tuple members or itself."""
-    if dataclasses.is_dataclass(result):
-        return [getattr(result, f.name) for f in dataclasses.fields(result)]
-    if isinstance(result, tuple):
-        return list(result)
-    return [result]
-
-
 def _stack(states):
     """The states as one vectorised call: each argument an array over the states."""
     return {k: np.array([s[k] for s in states]) for k in states[0]}
@@ -192,7 +183,7 @@ def _call(function, arguments, keywords, arg=None, value=None):
     args = dict(arguments)
     if arg is not None:
         args[arg] = value
-    return _outputs(function(**args, **keywords))
+    return closure_outputs(function(**args, **keywords))
 
 
 def _finite_difference(function, arguments, keywords, arg):

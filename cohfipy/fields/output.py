@@ -32,6 +32,7 @@ import numpy as np
 
 from .. import io
 from ..errors import InputError, RunError
+from ..report import QUANTITIES
 from .grid import Grid
 from .state import PHASES, VELOCITY_NAMES, FieldState
 
@@ -42,8 +43,8 @@ FIELDS = {
     "phi_1": ("singlet volume fraction n_1 v_1", "-"),
     "phi_2": ("doublet volume fraction 2 n_2 v_1", "-"),
     "phi": ("solid volume fraction phi_1 + phi_2", "-"),
-    "f_agg": ("agglomerate fraction 2n2/(n1+2n2)", "-"),
-    "theta": ("granular temperature T_s/m1", "m^2 s^-2"),
+    "f_agg": QUANTITIES["agglomerate_fraction"],
+    "theta": QUANTITIES["theta"],
     "p": ("periodic gas pressure (P_g = p - G y)", "Pa"),
     "u_1": ("singlet velocity (lab)", "m s^-1"),
     "u_2": ("doublet velocity (lab)", "m s^-1"),
