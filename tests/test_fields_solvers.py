@@ -42,7 +42,8 @@ def test_singular_periodic_poisson_solves_with_the_mean_removed():
 @pytest.mark.parametrize("method", ["cg-rs", "gmres-sa"])
 def test_high_contrast_pressure_equation(method):
     """A dense cluster in a dilute gas: face coefficients differing 1e6-fold. Measured here:
-    Ruge-Stueben CG 8 iterations, smoothed aggregation 14 (both to 1e-10)."""
+    Ruge-Stueben CG 8 iterations, smoothed aggregation 38 (both to 1e-10), whatever ran before (the
+    SA hierarchy used to depend on NumPy's global random state: 31-147 iterations)."""
     g, a = poisson(64, contrast=1e6)
     b = np.random.default_rng(2).standard_normal(g.n)
     x, info = solvers.LinearSolver("pressure correction", method, rtol=1e-10, singular=True).solve(a, b)

@@ -100,7 +100,10 @@ class LinearSolver:
             ml = pyamg.ruge_stuben_solver(a.copy(), max_coarse=50)
             return ml.aspreconditioner(cycle="V")
         if self.method == "gmres-sa":
-            ml = pyamg.smoothed_aggregation_solver(a.copy(), max_coarse=50)
+            # "local" weighting of the prolongation smoother: the default estimates a spectral radius
+            # from NumPy's global random state, so the hierarchy (and a high-contrast solve's
+            # iteration count, measured 31-147) depended on what ran before; this one is deterministic
+            ml = pyamg.smoothed_aggregation_solver(a.copy(), max_coarse=50, smooth=("jacobi", {"weighting": "local"}))
             return ml.aspreconditioner(cycle="V")
         if self.method == "gmres-bj":
             if blocks is None:   # scalar equation: the diagonal
