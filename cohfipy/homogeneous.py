@@ -306,13 +306,14 @@ def _run_batch(scenes: list, on_time) -> list:
             raise RunError(f"homogeneous run: {species} became negative ({np.min(zs[:2]):.3g} n_ref, beyond the "
                            f"integrator's tolerance) in scene '{scene.name}'; tighten numerics.rtol")
         summary = reporting.summarise(sol.t, series, steady_tolerance=scene.options.steady_tolerance,
-                                      averaging_window=scene.options.averaging_window)
+                                      averaging_window=scene.options.averaging_window,
+                                      floors={"theta": scene.numerics.theta_floor})
         values = summary["values"]
         report = dict(scene="homogeneous", name=scene.name, solids_fraction=scene.solids_fraction,
                       v_a_crit=phys.v_a_crit, v_b_crit=phys.v_b_crit, end_time=scene.end_time)
         report.update({k: values[k] for k in REPORT_KEYS if k in values})
         report.update(steady=summary["steady"], reported_as=summary["reported_as"],
-                      relative_change=summary["relative_change"], steady_window=summary["steady_window"],
+                      relative_change=summary["relative_change"], not_judged=summary["not_judged"], steady_window=summary["steady_window"],
                       average_window=summary["average_window"],
                       mean={k: summary["mean"][k] for k in REPORT_KEYS if k in summary["mean"]},
                       std={k: summary["std"][k] for k in REPORT_KEYS if k in summary["std"]},
@@ -332,7 +333,7 @@ def _notes(scene, phys, values, summary) -> list:
         t0, t1 = summary["average_window"]
         notes.append(f"not steady: the values are means over t in [{t0:.6g}, {t1:.6g}] s (std in 'std'); "
                      "run longer (end_time) for the steady state")
-    if values["theta"] <= 10.0 * phys.theta_floor:
+    if values["theta"] <= reporting.AT_FLOOR * phys.theta_floor:
         notes.append("theta is at numerics.theta_floor: nothing heats the particles in this uniform state "
                      "(no doublets, so no singlet-doublet slip)")
     if scene.solids_fraction == 0.01 and scene.closures["drag"] == "koch_hill_benyahia":

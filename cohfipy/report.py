@@ -59,6 +59,15 @@ QUANTITIES = {
 STEADY_KEYS = ("agglomerate_fraction", "entrainment_rate", "theta", "slip_singlet", "slip_doublet")
 #: the end-of-run window, as a fraction of the run, over which ``steady`` is decided
 STEADY_WINDOW = 0.25
+#: a size class whose share of the primary particles stays below this over the window is absent: its
+#: slip cannot move J_s or any reported mixture quantity by more than this relative amount, so its
+#: velocity (a passive relaxation towards the gas with nothing in it) is not judged
+ABSENT_SHARE = 1e-6
+#: a quantity that stays within this factor of its numerical floor (theta at numerics.theta_floor) is
+#: not a state of the flow but the floor: its relative change there is the integrator's noise
+AT_FLOOR = 10.0
+#: which size class's share each slip needs: the singlets' is 1 - f_agg, the doublets' f_agg
+_SLIP_SHARE = {"slip_singlet": lambda f: 1.0 - f, "slip_doublet": lambda f: f}
 
 
 def unit(key: str) -> str:
@@ -103,24 +112,39 @@ def entrainment_rate(rho_s, solids_flux):
     return rho_s * solids_flux
 
 
-def summarise(time, series: dict, *, steady_tolerance: float, averaging_window: float) -> dict:
+def summarise(time, series: dict, *, steady_tolerance: float, averaging_window: float,
+              floors: dict | None = None) -> dict:
     """The steady/unsteady summary of a run: every scene reports through this.
 
     ``steady``: the largest relative change (max - min)/|final| of the STEADY_KEYS over the last
-    STEADY_WINDOW of the run is at most ``steady_tolerance``. ``mean``/``std``: each series'
-    time average and standard deviation over the last ``averaging_window`` of the run (as the
-    paper averages its DEM over the last second of two), from the samples (uniform in time).
-    ``values``: what the run reports: the final values if steady, the window means if not.
+    STEADY_WINDOW of the run is at most ``steady_tolerance``, judged only on quantities that exist:
+    the slip of a size class whose share of the particles stays below ABSENT_SHARE, and a quantity that
+    stays within AT_FLOOR of its entry in ``floors`` ({key: numerical floor}, e.g. theta's
+    numerics.theta_floor [m^2 s^-2]), are listed in ``not_judged`` with the reason instead.
+    ``mean``/``std``: each series' time average and standard deviation over the last
+    ``averaging_window`` of the run (as the paper averages its DEM over the last second of two), from
+    the samples (uniform in time). ``values``: what the run reports: the final values if steady, the
+    window means if not.
     """
     t = np.asarray(time, dtype=float)
     t0, t1 = float(t[0]), float(t[-1])
     last = t >= t0 + (1.0 - STEADY_WINDOW) * (t1 - t0)
-    changes = {}
+    floors = floors or {}
+    f_agg = np.asarray(series["agglomerate_fraction"], dtype=float)[last] if "agglomerate_fraction" in series \
+        else None
+    changes, not_judged = {}, {}
     for key in STEADY_KEYS:
-        if key in series:
-            q = np.asarray(series[key], dtype=float)[last]
-            scale = max(abs(q[-1]), 1e-300)
-            changes[key] = float((q.max() - q.min()) / scale)
+        if key not in series:
+            continue
+        q = np.asarray(series[key], dtype=float)[last]
+        if key in _SLIP_SHARE and f_agg is not None and np.all(_SLIP_SHARE[key](f_agg) < ABSENT_SHARE):
+            not_judged[key] = f"its size class holds under {ABSENT_SHARE:g} of the particles"
+            continue
+        if key in floors and np.all(np.abs(q) <= AT_FLOOR * floors[key]):
+            not_judged[key] = f"at its numerical floor {floors[key]:g}"
+            continue
+        scale = max(abs(q[-1]), 1e-300)
+        changes[key] = float((q.max() - q.min()) / scale)
     worst = max(changes.values()) if changes else 0.0
     steady = bool(np.isfinite(worst) and worst <= steady_tolerance)
     start = t1 - averaging_window * (t1 - t0)
@@ -128,12 +152,13 @@ def summarise(time, series: dict, *, steady_tolerance: float, averaging_window: 
     mean = {k: float(np.mean(np.asarray(v, dtype=float)[window])) for k, v in series.items()}
     std = {k: float(np.std(np.asarray(v, dtype=float)[window])) for k, v in series.items()}
     final = {k: float(np.asarray(v, dtype=float)[-1]) for k, v in series.items()}
-    return dict(steady=steady, relative_change=changes, steady_window=[t0 + (1 - STEADY_WINDOW) * (t1 - t0), t1],
+    return dict(steady=steady, relative_change=changes, not_judged=not_judged,
+                steady_window=[t0 + (1 - STEADY_WINDOW) * (t1 - t0), t1],
                 average_window=[float(start), t1], mean=mean, std=std, final=final,
                 values=final if steady else mean,
                 reported_as="final values (steady)" if steady else
                 f"means over t in [{start:.6g}, {t1:.6g}] s (not steady)")
 
 
-__all__ = ["QUANTITIES", "STEADY_KEYS", "unit", "units_of", "axis_label", "agglomerate_fraction",
+__all__ = ["QUANTITIES", "STEADY_KEYS", "ABSENT_SHARE", "AT_FLOOR", "unit", "units_of", "axis_label", "agglomerate_fraction",
            "lab_frame_shift", "entrainment_rate", "summarise"]

@@ -6,6 +6,7 @@ import pytest
 
 import cohfipy as cf
 from cohfipy import homogeneous
+from cohfipy import report as reporting
 from cohfipy.closures.kinetic import cooling_rate
 from cohfipy.closures.radial import carnahan_starling_g0
 from cohfipy.params import G_ACCEL
@@ -181,3 +182,26 @@ def test_batched_sweep_matches_individual_runs(models_dir):
 def test_batch_refuses_mixed_closures():
     with pytest.raises(ValueError):
         homogeneous.run_batch([cf.Scene(), cf.Scene(closures={"drag": "wen_yu"})])
+
+
+def _summary(**series):
+    t = np.linspace(0.0, 2.0, 401)
+    full = {key: np.broadcast_to(np.asarray(value, dtype=float), t.shape) for key, value in series.items()}
+    return reporting.summarise(t, full, steady_tolerance=1e-3, averaging_window=0.5, floors={"theta": 1e-20})
+
+
+def test_the_steady_verdict_judges_only_what_exists():
+    """A drifting doublet slip decides nothing when there are no doublets, and decides the verdict as
+    soon as doublets hold a measurable share; theta within 10x its floor is the floor, not the flow."""
+    drift = np.linspace(0.2636, 0.2596, 401)           # 1.5e-2 relative over the run, 3.9e-3 over the last quarter
+    flat = dict(entrainment_rate=5.0, slip_singlet=0.27, theta=1e-20)
+    empty = _summary(agglomerate_fraction=0.0, slip_doublet=drift, **flat)
+    assert empty["steady"] and "slip_doublet" in empty["not_judged"] and "theta" in empty["not_judged"]
+    present = _summary(agglomerate_fraction=0.1, slip_doublet=drift, **flat)
+    assert not present["steady"] and present["relative_change"]["slip_doublet"] > 1e-3
+    # theta on its floor with the integrator's 1e-2 noise: not judged; the same relative noise at a
+    # theta of the flow (1e-5 m^2/s^2) is judged and is unsteady
+    noisy = 1.0 + 1e-2 * np.sin(np.linspace(0.0, 40.0, 401))
+    assert _summary(agglomerate_fraction=0.1, slip_doublet=0.35, **{**flat, "theta": 1e-20 * noisy})["steady"]
+    warm = _summary(agglomerate_fraction=0.1, slip_doublet=0.35, **{**flat, "theta": 1e-5 * noisy})
+    assert not warm["steady"] and "theta" not in warm["not_judged"]

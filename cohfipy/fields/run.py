@@ -185,14 +185,15 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
     t = np.asarray(series["time"])
     arrays = {k: np.asarray(v, dtype=float) for k, v in series.items() if k != "time"}
     summary = reporting.summarise(t, arrays, steady_tolerance=scene.options.steady_tolerance,
-                                  averaging_window=scene.options.averaging_window)
+                                  averaging_window=scene.options.averaging_window,
+                                  floors={"theta": scene.numerics.theta_floor})
     values = summary["values"]
     wall = time.perf_counter() - start
     rep = dict(scene=kind, name=scene.name, solids_fraction=scene.solids_fraction,
                v_a_crit=physics.v_a_crit, v_b_crit=physics.v_b_crit, end_time=scene.end_time,
                cells=list(grid.cells), steps=state.step, wall_time=wall)
     rep.update({k: values[k] for k in REPORT_KEYS if k in values})
-    rep.update(steady=summary["steady"], reported_as=summary["reported_as"], relative_change=summary["relative_change"],
+    rep.update(steady=summary["steady"], reported_as=summary["reported_as"], relative_change=summary["relative_change"], not_judged=summary["not_judged"],
                steady_window=summary["steady_window"], average_window=summary["average_window"],
                mean={k: summary["mean"][k] for k in REPORT_KEYS if k in summary["mean"]},
                std={k: summary["std"][k] for k in REPORT_KEYS if k in summary["std"]},
