@@ -40,6 +40,14 @@ def format_report(report: dict) -> str:
     changes = report.get("relative_change", {})
     worst = max(changes.values()) if changes else 0.0
     lines.append(f"  {'steady (change over last quarter)':<36} {str(report.get('steady')):>12}  ({worst:.1e})")
+    if report.get("time_step"):
+        ts = report["time_step"]
+        total = sum(ts["limits"].values()) or 1
+        by = ", ".join(f"{name} {100 * count / total:.0f} %" for name, count in ts["limits"].items())
+        lines.append(f"  {'time step min / median / max':<36} {ts['dt_min']:.2e} / {ts['dt_median']:.2e} / "
+                     f"{ts['dt_max']:.2e} s")
+        lines.append(f"  {'time step set by':<36} {by}; {ts['retries']} retries"
+                     + (f" (first: {ts['retry_reasons'][0]})" if ts["retry_reasons"] else ""))
     if report.get("scene_reason"):
         lines.append(f"  scene (auto): {report['scene_reason']}")
     if report.get("stability_warning"):

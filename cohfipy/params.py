@@ -285,7 +285,13 @@ class Numerics:
     dt_initial: float = 1e-5       #: first time step [s]
     dt_max: float = 2.5e-4         #: largest time step [s]; inside the measured safe region (fields.checks.SAFE_DT)
     dt_min: float = 1e-9           #: below this a step that does not converge stops the run [s]
-    cfl: float = 0.5               #: largest |U| dt / h of any phase on any face [-]
+    cfl: float = 0.5               #: largest |U| dt / h of a phase on a face where it carries mass [-]
+    #: how the sweep count moves dt: "cost" (fewest sweeps per simulated second, MFIX's ADJUSTDT
+    #: rule) or "target" (about 6 sweeps a step); benchmarks/structured.py compares them
+    dt_control: str = "cost"
+    #: a solid phase whose volume fraction in a cell is below this is vanishing there [-]: it does
+    #: not limit the time step, and numerics.vanishing treats its momentum (docs/fields.md)
+    residual_fraction: float = 1e-6
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]
     sweep_tolerance: float = 1e-6  #: every relative residual below this ends a step's sweeps [-]
     linear_rtol: float = 1e-10     #: relative tolerance of the Krylov solves [-]
@@ -324,6 +330,9 @@ class Numerics:
         _check(self, "numerics.", "sweep_tolerance", 1e-14, 1e-1, low_open=True)
         _check(self, "numerics.", "linear_rtol", 1e-15, 1e-3, low_open=True)
         _check(self, "numerics.", "pressure_relaxation", 0.0, 1.0, low_open=True)
+        if self.dt_control not in ("cost", "target"):
+            raise InputError("numerics.dt_control", self.dt_control, "must be one of cost, target")
+        _check(self, "numerics.", "residual_fraction", 0.0, 1e-2, low_open=True)
         if self.convection not in ("upwind", "central"):
             raise InputError("numerics.convection", self.convection, "must be one of upwind, central")
         if self.assembly not in ("fast", "fipy"):

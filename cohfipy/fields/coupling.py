@@ -11,11 +11,17 @@ One sweep (outer iteration) of a step from time level n to n+1, at the current i
 A step ends when every residual (momentum, continuity, the change of n_1, n_2 and theta over the
 sweep) is below ``numerics.sweep_tolerance``; each is recorded. A step that needs more than
 ``numerics.sweeps`` sweeps, or produces a non-finite value, is retried with half the time step,
-down to ``numerics.dt_min``. The next step follows the CFL limit (``numerics.cfl``), the sweep count
-and ``numerics.dt_max``.
+down to ``numerics.dt_min``. The next step is the smallest of: the CFL limit (``numerics.cfl``) of
+the phases that carry mass across each face (a solid phase below ``numerics.residual_fraction`` on
+the upwind side of a face moves nothing there, whatever its velocity), ``numerics.dt_max``, and the
+sweep rule ``numerics.dt_control``: ``"cost"`` (the default) moves dt by a factor DT_FACTOR in the
+direction that lowers the sweeps spent per simulated second (failed attempts included), re-judged
+every COST_WINDOW steps, as MFIX's ADJUSTDT does with its solver iterations; ``"target"`` aims at
+TARGET_SWEEPS sweeps a step. Each step records which of these set the next one (StepStats.limit).
 """
 from __future__ import annotations
 
+import math
 import time
 from dataclasses import dataclass, field
 
@@ -26,7 +32,12 @@ from . import context, energy, gas, momentum, population
 from .solvers import LinearSolver
 from .state import FieldState
 
-TARGET_SWEEPS = 6    # a step converging in about this many sweeps keeps its time step
+TARGET_SWEEPS = 6    # dt_control "target": a step converging in about this many sweeps keeps its time step
+COST_WINDOW = 5      # dt_control "cost": steps over which the sweeps per simulated second are measured
+DT_FACTOR = 1.1      # dt_control "cost": the change of dt per window (MFIX's DT_FAC = 0.9, inverted)
+#: what can set the next time step (StepStats.limit; the run adds "frame": shortened to land on an
+#: output time, and "end")
+LIMITS = ("cfl", "sweeps", "dt_max", "dt_min")
 
 
 @dataclass
@@ -37,7 +48,9 @@ class StepStats:
     clipped: dict = field(default_factory=dict)     # name -> cells clipped (n < 0, theta < floor)
     retries: int = 0
     failures: list = field(default_factory=list)    # why each retried attempt failed
+    failed_sweeps: int = 0                          # sweeps spent in attempts that were retried
     seconds: float = 0.0
+    limit: str = ""                                 # what set the next time step (LIMITS)
 
 
 class NotConverged(Exception):
@@ -68,6 +81,8 @@ class Stepper:
             "pressure": LinearSolver("pressure correction", pr, rtol=rtol, singular=True),
             "energy": LinearSolver("granular energy", tr, rtol=rtol),
         }
+        self._attempt = None   # the stats of the attempt in progress (its sweeps count when it fails)
+        self._cost = dict(direction=1, sweeps=0, time=0.0, steps=0, rate=math.inf, dt=None)
 
     # ------------------------------------------------------------------ one step
     def _sweep(self, it: FieldState, old: FieldState, dt: float, stats: StepStats):
@@ -155,6 +170,7 @@ class Stepper:
         it = state.copy()
         it.t, it.step, it.dt = state.t + dt, state.step + 1, dt
         stats = StepStats()
+        self._attempt = stats
         for _ in range(self.numerics.sweeps):
             worst = self._sweep(it, state, dt, stats)
             stats.sweeps += 1
@@ -170,42 +186,79 @@ class Stepper:
         """A step with the state's planned dt, halved until it converges (down to dt_min);
         returns (new state whose .dt is the next step's, stats)."""
         dt = state.dt
-        retries, failures = 0, []
+        failures, wasted = [], 0
         while True:
+            self._attempt = None
             try:
                 new, stats = self.step(state, dt)
                 break
-            except NotConverged as exc:
-                retries += 1
-                failures.append(f"dt = {dt:.3g} s: {exc.why}")
+            # a step can fail by not converging, by a non-finite or singular local block, or by a
+            # linear solve that does not converge (a RunError naming the equation): a smaller step
+            # is easier in each case
+            except (NotConverged, np.linalg.LinAlgError, FloatingPointError, RunError) as exc:
+                why = exc.why if isinstance(exc, NotConverged) else (
+                    str(exc) if isinstance(exc, RunError) else f"{type(exc).__name__}: {exc}")
+                wasted += self._attempt.sweeps if self._attempt is not None else 0
+                failures.append(f"dt = {dt:.3g} s: {why}")
                 dt *= 0.5
                 if dt < self.numerics.dt_min:
                     raise RunError(f"the field step from t = {state.t:.6g} s did not converge down to "
-                                   f"dt = {self.numerics.dt_min:g} s ({exc.why})") from None
-            except (np.linalg.LinAlgError, FloatingPointError, ValueError) as exc:   # a singular block
-                retries += 1
-                failures.append(f"dt = {dt:.3g} s: {type(exc).__name__}: {exc}")
-                dt *= 0.5
-                if dt < self.numerics.dt_min:
-                    raise RunError(f"at t = {state.t:.6g} s: {type(exc).__name__}: {exc}") from None
-            except RunError as exc:   # a linear solve failed: a smaller step is easier
-                retries += 1
-                failures.append(f"dt = {dt:.3g} s: {exc}")
-                dt *= 0.5
-                if dt < self.numerics.dt_min:
-                    raise RunError(f"at t = {state.t:.6g} s: {exc}") from None
-        stats.retries, stats.failures = retries, failures
-        new.dt = self.next_dt(new, dt, stats)
+                                   f"numerics.dt_min = {self.numerics.dt_min:g} s; last attempt: {why}") from None
+        stats.retries, stats.failures, stats.failed_sweeps = len(failures), failures, wasted
+        new.dt, stats.limit = self.next_dt(new, dt, stats)
         return new, stats
 
-    def next_dt(self, state: FieldState, dt: float, stats: StepStats) -> float:
+    def cfl_dt(self, state: FieldState) -> float:
+        """The CFL limit [s]: numerics.cfl h / |U_k,f| over the faces where phase k carries mass (gas
+        everywhere; a solid where its upwind fraction is at least numerics.residual_fraction)."""
         g, num = self.grid, self.numerics
-        speed = max((np.max(np.abs(state.flux[k][a])) / g.spacing[a] for k in range(3) for a in range(g.dim)),
-                    default=0.0)
-        cfl_dt = num.cfl / speed if speed > 0 else num.dt_max
-        factor = min(1.5, max(0.5, (TARGET_SWEEPS / max(stats.sweeps, 1)) ** 0.5))
-        return float(max(num.dt_min, min(num.dt_max, cfl_dt, dt * factor)))
+        alpha = state.fractions(self.physics.v_1)
+        speed = 0.0
+        for k in range(3):
+            for a in range(g.dim):
+                f = np.abs(state.flux[k][a])
+                if k < 2:
+                    f = np.where(g.upwind(alpha[k], state.flux[k][a], a) >= num.residual_fraction, f, 0.0)
+                speed = max(speed, float(np.max(f)) / g.spacing[a])
+        return num.cfl / speed if speed > 0 else math.inf
 
+    def next_dt(self, state: FieldState, dt: float, stats: StepStats) -> tuple:
+        """(the next step [s], what set it: one of LIMITS) after a converged step of ``dt``."""
+        num = self.numerics
+        if num.dt_control == "target":
+            swept = dt * min(1.5, max(0.5, (TARGET_SWEEPS / max(stats.sweeps, 1)) ** 0.5))
+        else:
+            swept = self._cost_rule(dt, stats)
+        candidates = {"sweeps": swept, "cfl": self.cfl_dt(state), "dt_max": num.dt_max}
+        limit = min(candidates, key=candidates.get)
+        value = candidates[limit]
+        if value < num.dt_min:
+            return float(num.dt_min), "dt_min"
+        if limit != "sweeps":
+            self._cost = dict(self._cost, dt=value)   # the rule goes on from where the cap put dt
+        return float(value), limit
+
+    def _cost_rule(self, dt: float, stats: StepStats) -> float:
+        """MFIX's ADJUSTDT on sweeps: every COST_WINDOW steps compare the sweeps spent per simulated
+        second (retried attempts included) with the previous window's; keep moving dt by DT_FACTOR
+        in the same direction while that falls, turn round when it does not. A retry halves dt
+        (in advance) and turns the rule downwards."""
+        c = self._cost
+        if stats.retries:
+            c.update(direction=-1, sweeps=0, time=0.0, steps=0, rate=math.inf, dt=dt)
+            return dt
+        c["sweeps"] += stats.sweeps + stats.failed_sweeps
+        c["time"] += dt
+        c["steps"] += 1
+        base = c.get("dt") or dt
+        if c["steps"] < COST_WINDOW:
+            return base
+        rate = c["sweeps"] / c["time"]
+        if rate >= c["rate"]:
+            c["direction"] = -c["direction"]
+        c.update(rate=rate, sweeps=0, time=0.0, steps=0)
+        c["dt"] = base * DT_FACTOR ** c["direction"]
+        return c["dt"]
 
 def _change(new, old, *, scale=None):
     scale = float(np.max(np.abs(new))) if scale is None else float(scale)
@@ -218,4 +271,4 @@ def _speed(u):
     return max(float(np.max(np.abs(c))) for uk in u for c in uk) + 1e-12
 
 
-__all__ = ["Stepper", "StepStats", "NotConverged"]
+__all__ = ["Stepper", "StepStats", "NotConverged", "LIMITS"]

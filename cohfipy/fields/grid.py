@@ -39,22 +39,22 @@ class Grid:
         axes = SCENE_AXES[kind]
         return cls(kind, tuple(float(s) for s in box.size), tuple(int(box.cells[a]) for a in axes), axes)
 
-    # ------------------------------------------------------------------ geometry
-    @property
+    # ------------------------------------------------------------------ geometry (cached: asked for in every term)
+    @cached_property
     def dim(self) -> int:
         return len(self.axes)
 
-    @property
+    @cached_property
     def n(self) -> int:
         """Number of cells N."""
         return int(np.prod(self.cells))
 
-    @property
+    @cached_property
     def spacing(self) -> tuple:
         """Cell size along each resolved axis [m]."""
         return tuple(self.box_size[a] / c for a, c in zip(self.axes, self.cells))
 
-    @property
+    @cached_property
     def volume(self) -> float:
         """Cell volume [m^3]: the box volume over the cell count (the unresolved sizes included)."""
         return float(np.prod(self.box_size)) / self.n
@@ -65,7 +65,12 @@ class Grid:
 
     def area(self, a: int) -> float:
         """Area of the faces normal to resolved axis ``a`` [m^2]."""
-        return self.volume / self.spacing[a]
+        return self.areas[a]
+
+    @cached_property
+    def areas(self) -> tuple:
+        """Areas of the faces normal to each resolved axis [m^2]."""
+        return tuple(self.volume / h for h in self.spacing)
 
     @cached_property
     def index(self) -> np.ndarray:
@@ -96,7 +101,7 @@ class Grid:
         ijk = np.unravel_index(np.arange(self.n), self.cells[::-1])[::-1]
         return np.array([(np.asarray(i) + 0.5) * h for i, h in zip(ijk, self.spacing)])
 
-    @property
+    @cached_property
     def vertical(self) -> int:
         """Index of the vertical (y) axis among the resolved axes."""
         return self.axes.index(1)

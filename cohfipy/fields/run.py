@@ -135,6 +135,7 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
         next_frame += 1   # the checkpoint's own time was a frame time: written before
     bar = _progress(progress, scene.end_time, state.t)
     totals = dict(sweeps=0, retries=0, clipped_n=0, clipped_theta=0)
+    steps = StepLog()
     last_good = state
     try:
         while state.t < scene.end_time * (1 - 1e-12):
@@ -151,9 +152,11 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
                     _checkpoint(writer, last_good, scene, kind, grid, series)
                 raise RunError(f"{kind} run '{scene.name}' stopped at t = {state.t:.6g} s (step {state.step}): "
                                f"{exc}") from None
+            taken = state.dt
             if new.dt < planned and state.dt < planned and stats.retries == 0:
                 new.dt = planned   # a step shortened only to land on an output time keeps its pace
             state = last_good = new
+            steps.record(taken, planned, stats)
             totals["sweeps"] += stats.sweeps
             totals["retries"] += stats.retries
             totals["clipped_n"] += stats.clipped.get("n", 0)
@@ -198,12 +201,48 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
                mean={k: summary["mean"][k] for k in REPORT_KEYS if k in summary["mean"]},
                std={k: summary["std"][k] for k in REPORT_KEYS if k in summary["std"]},
                notes=_notes(summary, last, totals))
+    rep["time_step"] = steps.summary()
     if physics.cohesion.hamaker is not None:
         rep["hamaker"] = physics.cohesion.hamaker
-    stats = dict(totals, wall_time=wall, steps=state.step, solvers={
+    stats = dict(totals, wall_time=wall, steps=state.step, time_step=rep["time_step"], solvers={
         name: dict(method=s.method, solves=s.solves, iterations=s.total_iterations, preconditioner_builds=s.builds)
         for name, s in stepper.solvers.items()})
     return FieldResult(scene, kind, grid, t, arrays, rep, stats, state)
+
+
+class StepLog:
+    """What set each time step, counted: the step controller's limits (coupling.LIMITS),
+    "dt_initial" for the first, "frame" for a step shortened to land on an output time, "retry" for
+    one that converged only after halving (the reasons are kept); and the steps' sizes (min / median
+    / max)."""
+
+    KEEP_FAILURES = 20   # the first retries' reasons kept word for word; all are counted
+
+    def __init__(self):
+        self.dt, self.limits, self.failures, self.retries = [], {}, [], 0
+        self.planned_by = "dt_initial"   # what set the step now planned
+
+    def record(self, taken, planned, stats):
+        """A converged step of ``taken`` seconds that was planned as ``planned`` (stats: its StepStats)."""
+        self.dt.append(taken)
+        if stats.retries:
+            limit = "retry"
+        elif taken < planned * (1 - 1e-9):
+            limit = "frame"
+        else:
+            limit = self.planned_by
+        self.planned_by = stats.limit
+        self.limits[limit] = self.limits.get(limit, 0) + 1
+        self.retries += stats.retries
+        for why in stats.failures:
+            if len(self.failures) < self.KEEP_FAILURES:
+                self.failures.append(why)
+
+    def summary(self) -> dict:
+        dt = np.asarray(self.dt) if self.dt else np.zeros(1)
+        return dict(dt_min=float(dt.min()), dt_median=float(np.median(dt)), dt_max=float(dt.max()),
+                    limits=dict(sorted(self.limits.items(), key=lambda kv: -kv[1])), retries=self.retries,
+                    retry_reasons=list(self.failures))
 
 
 def restart_key(scene) -> dict:
@@ -269,4 +308,4 @@ def _progress(enabled, end_time, t0):
                 bar_format="{l_bar}{bar}| t = {n:.4g}/{total:.4g} s [{elapsed}<{remaining}{postfix}]")
 
 
-__all__ = ["run", "FieldResult", "box_averages", "check"]
+__all__ = ["run", "FieldResult", "StepLog", "box_averages", "check"]

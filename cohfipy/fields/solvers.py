@@ -70,6 +70,19 @@ def small_inverse(blocks: np.ndarray) -> np.ndarray:
     return adj / det[:, None, None]
 
 
+def _direct(a, b, singular):
+    """x with A x = b by a sparse LU. ``singular``: the periodic Poisson matrix, whose rows sum to
+    zero: its first equation (implied by the others for a right side of zero mean) is replaced by
+    x_0 = 0, which makes the matrix regular, and the mean of x is removed."""
+    if singular:
+        a = a.tolil(copy=True)
+        a.rows[0], a.data[0] = [0], [1.0]
+        b = b.copy()
+        b[0] = 0.0
+    x = spla.splu(sp.csc_matrix(a)).solve(b)
+    return x - x.mean() if singular else x
+
+
 class LinearSolver:
     """One equation's solver (``name`` appears in every error and log line)."""
 
@@ -113,44 +126,46 @@ class LinearSolver:
             m = blocks.shape[1]
             return spla.LinearOperator(a.shape, matvec=lambda r: np.einsum("nij,nj->ni", inv, r.reshape(-1, m)).ravel(),
                                        dtype=float)
-        return spla.splu(a.tocsc())
+        raise AssertionError(f"no preconditioner for {self.method}")   # direct solves factor per call
+
+    def _krylov(self, a, b, x0):
+        count = [0]
+
+        def callback(_):
+            count[0] += 1
+
+        x0 = None if x0 is None else np.asarray(x0, dtype=float)
+        if self.method == "cg-rs":
+            x, _ = spla.cg(a, b, x0=x0, rtol=self.rtol, atol=0.0, maxiter=self.maxiter,
+                           M=self._preconditioner, callback=callback)
+        else:
+            x, _ = spla.gmres(a, b, x0=x0, rtol=self.rtol, atol=0.0, restart=30, maxiter=max(1, self.maxiter // 30),
+                              M=self._preconditioner, callback=callback, callback_type="pr_norm")
+        return x, count[0]
 
     # ------------------------------------------------------------------ solve
     def solve(self, a: sp.csr_matrix, b: np.ndarray, x0=None, *, blocks=None, where="") -> tuple:
         """Solve A x = b; ``blocks``: (N, m, m) local blocks for ``gmres-bj``. Returns (x, info)."""
         start = time.perf_counter()
         info = SolveInfo()
-        if self.method == "gmres-bj" and blocks is not None:
-            rebuild = True   # block inverses are cheap and exact for this operator: always fresh
-        else:
-            rebuild = self._needs_rebuild(a)
-        if rebuild:
-            self._preconditioner = self._build(a, blocks)
-            self._reference = a.copy()
-            self.builds += 1
-            info.rebuilt = True
         if self.singular:
             b = b - b.mean()   # periodic Poisson: the right side must be orthogonal to constants
         norm_b = float(np.linalg.norm(b))
         if norm_b == 0.0:
             return np.zeros_like(b), info
-        if self.method == "direct":
-            x = self._preconditioner.solve(b)
-            info.iterations = 1
+        if self.method == "direct":   # a fresh factorisation of this very matrix: exact, never stale
+            x = _direct(a, b, self.singular)
+            self.builds += 1
+            info.iterations, info.rebuilt = 1, True
         else:
-            count = [0]
-
-            def callback(_):
-                count[0] += 1
-
-            x0 = None if x0 is None else np.asarray(x0, dtype=float)
-            if self.method == "cg-rs":
-                x, flag = spla.cg(a, b, x0=x0, rtol=self.rtol, atol=0.0, maxiter=self.maxiter,
-                                  M=self._preconditioner, callback=callback)
-            else:
-                x, flag = spla.gmres(a, b, x0=x0, rtol=self.rtol, atol=0.0, restart=30, maxiter=max(1, self.maxiter // 30),
-                                     M=self._preconditioner, callback=callback, callback_type="pr_norm")
-            info.iterations = count[0]
+            # block inverses are cheap and exact for this operator: always fresh; a hierarchy only
+            # when the operator has drifted
+            if (self.method == "gmres-bj" and blocks is not None) or self._needs_rebuild(a):
+                self._preconditioner = self._build(a, blocks)
+                self._reference = a.copy()
+                self.builds += 1
+                info.rebuilt = True
+            x, info.iterations = self._krylov(a, b, x0)
         if self.singular:
             x = x - x.mean()
         info.residual = float(np.linalg.norm(b - a @ x) / norm_b)
@@ -160,9 +175,7 @@ class LinearSolver:
         if (not np.all(np.isfinite(x)) or info.residual > max(1e3 * self.rtol, 1e-6)) and a.shape[0] <= DIRECT_LIMIT:
             # a Krylov method can stagnate at a tolerance near round-off (its basis then built from
             # noise): fall back to a sparse LU for this one solve, and count it
-            x = spla.splu(a.tocsc()).solve(b)
-            if self.singular:
-                x = x - x.mean()
+            x = _direct(a, b, self.singular)
             info.residual = float(np.linalg.norm(b - a @ x) / norm_b)
             self.fallbacks += 1
         if not np.all(np.isfinite(x)) or info.residual > max(1e3 * self.rtol, 1e-6):
