@@ -292,6 +292,10 @@ class Numerics:
     #: a solid phase whose volume fraction in a cell is below this is vanishing there [-]: it does
     #: not limit the time step, and numerics.vanishing treats its momentum (docs/fields.md)
     residual_fraction: float = 1e-6
+    #: what a solid phase below numerics.residual_fraction in a cell does: "drag" (its gas drag
+    #: evaluated at the residual fraction, as OpenFOAM's multiphaseEuler), "neighbour" (its
+    #: velocity the mean of its non-dilute neighbours', MFIX's DIL_EP_S rule) or "none"
+    vanishing: str = "drag"
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]
     sweep_tolerance: float = 1e-6  #: every relative residual below this ends a step's sweeps [-]
     linear_rtol: float = 1e-10     #: relative tolerance of the Krylov solves [-]
@@ -333,6 +337,11 @@ class Numerics:
         if self.dt_control not in ("cost", "target"):
             raise InputError("numerics.dt_control", self.dt_control, "must be one of cost, target")
         _check(self, "numerics.", "residual_fraction", 0.0, 1e-2, low_open=True)
+        if self.vanishing not in ("drag", "neighbour", "none"):
+            raise InputError("numerics.vanishing", self.vanishing, "must be one of drag, neighbour, none")
+        if self.vanishing == "neighbour" and self.assembly == "fipy":
+            raise InputError("numerics.vanishing", self.vanishing, "replaces matrix rows, which FiPy's terms "
+                             "cannot declare: use drag or none with numerics.assembly = fipy")
         if self.convection not in ("upwind", "central"):
             raise InputError("numerics.convection", self.convection, "must be one of upwind, central")
         if self.assembly not in ("fast", "fipy"):

@@ -192,8 +192,8 @@ class Physics:
                                      kind=self.options.collision_rates)
         if self.has_gas:
             # both species in one vectorised call (the drag laws broadcast over a leading axis)
-            args = (phi, _pair(phi_1, phi_2), _pair(slip_1, slip_2),
-                    _pair(self.d_1 + 0.0 * phi, self.d_2 + 0.0 * phi), self.rho_g, self.mu_g)
+            args = (phi, pair(phi_1, phi_2), pair(slip_1, slip_2),
+                    pair(self.d_1 + 0.0 * phi, self.d_2 + 0.0 * phi), self.rho_g, self.mu_g)
             beta_1, beta_2 = checked("drag", self.drag(*args), *args)
         else:
             beta_1 = beta_2 = 0.0 * phi
@@ -299,11 +299,11 @@ class Physics:
         return None
 
 
-def _pair(a, b):
+def pair(a, b):
     """a and b stacked along a new leading axis (broadcast first if their shapes differ)."""
     if np.shape(a) == np.shape(b):
         return np.array([a, b])
     return np.stack(np.broadcast_arrays(a, b))
 
 
-__all__ = ["Physics", "Local", "Sources", "vertical_axis", "DOUBLET_DIAMETER_RATIO"]
+__all__ = ["Physics", "Local", "Sources", "vertical_axis", "pair", "DOUBLET_DIAMETER_RATIO"]

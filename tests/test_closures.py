@@ -663,15 +663,20 @@ def h_by_quadrature(a):
 
 @pytest.mark.parametrize("a", [1e-3, 1e-2 * (1 - 1e-9), 1e-2, 0.1, 0.5, 1.0, 2.84, 8.98, 28.4])
 def test_shifted_maxwellian_h_against_quadrature(a):
-    # quad converges to ~1e-15; the closed form cancels like eps/a^2 ~ 1e-12 just above the series
-    # switch at a = 1e-2 (observed 8e-13), the series' dropped a^6 term is ~1e-13 just below it:
-    # 1e-11 covers both and would catch any wrong coefficient (the a^4 term alone is 4e-11 at 1e-2)
-    assert_rel(solids_drag.shifted_maxwellian_h(a), h_by_quadrature(a), 1e-11)
+    # quad converges to ~1e-15; the series' dropped a^6 term is ~1e-13 just below the switch at
+    # a = 1e-2: 1e-11 there would catch any wrong coefficient (the a^4 term alone is 4e-11 at 1e-2).
+    # At a = 1e-2 itself the closed form cancels ~4000x (error ~4000 eps ~ 8e-13, as observed), and
+    # erf/exp that differ from libm by up to 4 ulp (SIMD numpy builds) make that ~3e-12: 1e-10 there
+    # (>30x margin), still far below the effect of any wrong term in the closed form.
+    rtol = 1e-10 if a == 1e-2 else 1e-11
+    assert_rel(solids_drag.shifted_maxwellian_h(a), h_by_quadrature(a), rtol)
 
 
 def test_shifted_maxwellian_h_continuous_at_series_switch():
     below, above = solids_drag.shifted_maxwellian_h(np.array([1e-2 * (1 - 1e-12), 1e-2]))
-    assert_rel(below, above, 1e-11)   # same bound as the closed form's cancellation error at a = 1e-2
+    # same bound as the closed form's cancellation error at a = 1e-2 (see the test above); the
+    # series coefficients themselves are checked at 1e-11 just below the switch there
+    assert_rel(below, above, 1e-10)
     assert_rel(solids_drag.shifted_maxwellian_h(0.0), (8 / 3) * math.sqrt(2 / math.pi), ROUND_OFF)
 
 
@@ -811,13 +816,26 @@ VECTOR_CASES = {   # per kind: (list of argument columns, builder of the full ar
 @pytest.mark.parametrize("kind, name", [(k, n) for k in registry.KINDS
                                         for n in (sorted(DRAG_LAWS) if k == "drag" else registry.available(k))])
 def test_vectorised_equals_scalar_loop(kind, name):
-    # numpy's vectorised exp/log/pow may differ from the scalar path by an ulp: ROUND_OFF
+    # numpy's vectorised exp/log/pow may differ from the scalar path by a few ulp (up to ~4 with
+    # SIMD builds): ROUND_OFF. Two kinetic outputs amplify that: lambda_s = mu_b - 2/3 mu_s cancels
+    # (up to ~6x here), so it gets an absolute 1e-13 mu_s; zeta_U = -(1-e)(p*-1) + ... takes p* - 1
+    # with p* ~ 1 (4-ulp noise on g0 moved it by 2.25e-14 relative, 9e-16 absolute), so it gets an
+    # absolute 1e-12 (dimensionless; >1000x that noise, while a wrong element is off by O(zeta_U)).
     f = DRAG_LAWS[name] if kind == "drag" else registry.get(kind, name)
     columns, build = VECTOR_CASES[kind]
-    vector = closure_outputs(f(*build(*columns)))
+    result = f(*build(*columns))
+    vector = closure_outputs(result)
+    names = [fl.name for fl in dataclasses.fields(result)] if dataclasses.is_dataclass(result) else [None] * len(vector)
     for i in range(columns[0].size):
-        scalar = closure_outputs(f(*build(*(float(c[i]) for c in columns))))
+        one = f(*build(*(float(c[i]) for c in columns)))
+        scalar = closure_outputs(one)
         assert len(scalar) == len(vector)
-        for v, s in zip(vector, scalar):
+        for field, v, s in zip(names, vector, scalar):
             assert np.ndim(s) == 0
-            assert_rel(np.broadcast_to(v, columns[0].shape)[i], s, ROUND_OFF)
+            atol = 0.0
+            if kind == "kinetic" and field == "lambda_s":
+                atol = ROUND_OFF * abs(float(one.mu_s))
+            elif kind == "kinetic" and field == "zeta_U":
+                atol = 1e-12
+            np.testing.assert_allclose(np.broadcast_to(v, columns[0].shape)[i], s, rtol=ROUND_OFF, atol=atol,
+                                       err_msg=str(field))

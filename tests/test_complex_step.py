@@ -367,10 +367,12 @@ def test_complex_step_helper():
 
 def test_exact_real_part_decorator():
     # numpy's complex division multiplies by a reciprocal: (x + i h)/y has a real part an ulp away
-    # from x/y for about a quarter of all x, y; the decorator returns x/y exactly.
+    # from x/y for about a quarter of all x, y; the decorator returns x/y exactly. That rounding is
+    # numpy's internal algorithm (a build may divide exactly), so it is recorded, not asserted: the
+    # decorator's checks below run either way, and the test skips at the end if no element differs.
     rng = np.random.default_rng(3)
     x, y = rng.random(1000), rng.random(1000) + 0.1
-    assert np.any(np.real((x + 1j * H) / y) != x / y)   # the rounding the decorator exists for
+    rounds = bool(np.any(np.real((x + 1j * H) / y) != x / y))   # the rounding the decorator exists for
 
     @dx.exact_real_part
     def ratio(a, b, *, scale=1.0):
@@ -393,3 +395,6 @@ def test_exact_real_part_decorator():
     assert factors.s_agg.real == 0.3 / 0.7 and factors.s_brk.real == 0.7 / 0.3 and q.real == 0.3 / 7.0
     assert np.iscomplexobj(b) and b == 0.7                  # every member complex, step 0 where none
     assert factors.s_brk.imag / H == pytest.approx(-0.7 / 0.3**2, rel=1e-14)
+    if not rounds:
+        pytest.skip("this numpy divides (x + i h)/y with a real part exactly x/y, so the rounding the "
+                    "decorator corrects is not exercised (its checks above passed)")

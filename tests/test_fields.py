@@ -16,6 +16,7 @@ import cohfipy as cf
 from cohfipy import homogeneous
 from cohfipy.fields import run as field_run
 from cohfipy.fields import state as field_state
+from cohfipy.physics import Physics
 
 END = 0.02   # s: through the drag transient (solids relax in ~0.03 s, the gas in ~1e-3 s)
 KEYS = ("agglomerate_fraction", "theta", "slip_singlet", "slip_doublet", "entrainment_rate")
@@ -102,8 +103,14 @@ def test_restart_reproduces_the_uninterrupted_run(tmp_path):
     resumed = field_run.run(longer, "1d", restart=str(tmp_path / "scene_checkpoint.npz"))
     straight = field_run.run(longer, "1d")
     assert resumed.state.step == straight.state.step
-    for name in ("n_1", "n_2", "theta", "p"):
+    for name in ("n_1", "n_2", "theta"):
         np.testing.assert_allclose(getattr(resumed.state, name), getattr(straight.state, name), rtol=1e-12, atol=0)
+    # p is physically zero in a uniform column (its values, ~5e-16 Pa, are round-off that any
+    # CPU/BLAS build may move), so it is compared absolutely, on the scale of the pressure
+    # difference across the box, G H (~3.7 Pa): 1e-12 G H is ~1e4 x that round-off, and a p that
+    # drifts off zero after a restart (any real pressure error) still fails.
+    G = Physics(longer).mean_pressure_gradient(longer.solids_fraction)
+    np.testing.assert_allclose(resumed.state.p, straight.state.p, rtol=1e-12, atol=1e-12 * G * longer.box.size[1])
     np.testing.assert_allclose(resumed.series["agglomerate_fraction"], straight.series["agglomerate_fraction"],
                                rtol=1e-12)
 
@@ -184,11 +191,29 @@ def test_horizontal_round_off_stays_round_off_in_2d():
     """The uniform riser in 2-D: nothing drives horizontal motion, and the sweeps must not amplify
     its round-off. With plain SIMPLE coefficients in the pressure correction (the neighbours'
     transport left in the diagonal) it grew ~4 decades in 36 steps here (9.6e-10 m/s at 0.01 s)
-    and later blew up; with the SIMPLEC-type coefficients it stays at 1e-13 m/s."""
-    scene = cf.apply_settings(cf.Scene(), {"box.cells": "25,56,1", "solids_fraction": 0.00225, "end_time": 0.01})
-    res = field_run.run(scene, "2d")
-    horizontal = max(np.max(np.abs(res.state.u[k][0])) for k in range(3))
-    assert horizontal < 1e-11
+    and later blew up; with the SIMPLEC-type coefficients it stays at round-off (1e-13 m/s when
+    this test was written, 5e-17 m/s on another machine: the level depends on the CPU/BLAS/numpy
+    build, so it is not asserted).
+
+    Asserted instead: it does not grow (max |u_x| over the second half of the run at most 10x its
+    max over t in [T/4, T/2], where round-off has built up from the exact zero at t = 0; measured
+    ratio ~1, SIMPLE's growth is 1e4), and an absolute bound of 1e-10 m/s, below SIMPLE's 9.6e-10."""
+    end = 0.01
+    scene = cf.apply_settings(cf.Scene(), {"box.cells": "25,56,1", "solids_fraction": 0.00225, "end_time": end})
+    history = []   # (t, max |u_x| over the three phases); x, component 0, is horizontal in 2-D
+
+    def record(state, stats):
+        history.append((state.t, max(float(np.max(np.abs(state.u[k][0]))) for k in range(3))))
+
+    res = field_run.run(scene, "2d", on_step=record)
+    t, horizontal = np.array(history).T
+    earlier = horizontal[(t >= end / 4) & (t <= end / 2)]
+    later = horizontal[t > end / 2]
+    assert earlier.size and later.size and t[-1] == pytest.approx(end)
+    # the 1e-15 m/s floor only matters if a build keeps u_x exactly zero until T/2
+    assert later.max() <= 10 * max(earlier.max(), 1e-15), (earlier.max(), later.max())
+    assert horizontal.max() < 1e-10
+    assert max(np.max(np.abs(res.state.u[k][0])) for k in range(3)) == horizontal[-1]
 
 
 def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path):

@@ -47,7 +47,10 @@ def test_high_contrast_pressure_equation(method):
     g, a = poisson(64, contrast=1e6)
     b = np.random.default_rng(2).standard_normal(g.n)
     x, info = solvers.LinearSolver("pressure correction", method, rtol=1e-10, singular=True).solve(a, b)
-    assert info.residual < 1e-8 and info.iterations < 60
+    # iteration counts move with round-off (BLAS, SIMD builds) in the aggregation and the Krylov
+    # recurrences: < 100 leaves room over the 38 measured, and still fails if the multigrid stops
+    # paying off (Jacobi-preconditioned CG needs 272 here)
+    assert info.residual < 1e-8 and info.iterations < 100
 
 
 def test_a_failing_solve_names_its_equation(monkeypatch):
@@ -69,7 +72,10 @@ def test_krylov_failure_falls_back_to_sparse_lu():
     m = sp.csr_matrix(a + 1e-6 * sp.eye(g.n))
     b = np.random.default_rng(3).standard_normal(g.n)
     x, info = s.solve(m, b)
-    assert s.fallbacks == 1 and info.residual < 1e-10
+    # sparse LU's relative residual is bounded by ~eps cond(m) ~ 2e-9 (cond ~ 8e6; measured 6e-12,
+    # which depends on the pivoting and BLAS): 1e-8 holds on any build, while keeping the failed
+    # one-iteration Krylov answer (the fallback threshold is a residual above 1e-6) still fails
+    assert s.fallbacks == 1 and info.residual < 1e-8
 
 
 @pytest.mark.parametrize("m", [2, 3])

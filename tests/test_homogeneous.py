@@ -117,8 +117,12 @@ def test_vectorised_rhs_matches_columns():
     rng = np.random.default_rng(1)
     z = np.array([[0.9, 0.05, 0.02, 0.001, -0.01, np.log(3e-5)]]).T * (1 + 0.1 * rng.random((6, 4)))
     together = ode(0.0, z)
+    # Same formulas on a column vs the 6x4 block: only round-off may differ, and a numpy build's SIMD
+    # transcendentals can move array results by a few ulp. The n rows are differences
+    # -2 R_agg + 2 R_brk that cancel up to ~5x, so rtol 1e-12 keeps a >100x margin; mixing up
+    # columns (the bug this guards against) gives O(1) relative errors.
     for j in range(4):
-        np.testing.assert_allclose(ode(0.0, z[:, j]), together[:, j], rtol=1e-14, atol=0)
+        np.testing.assert_allclose(ode(0.0, z[:, j]), together[:, j], rtol=1e-12, atol=0)
 
 
 def _run(**sets):

@@ -293,8 +293,11 @@ def test_bad_chi_derivative_raises(bad):
 # ---------------------------------------------------------------- vectorisation
 
 def test_array_inputs_match_scalar_loop():
-    # elementwise numpy ufuncs on arrays vs 0-d arrays: identical up to a few ulp of libm
-    # (vectorised pow/sqrt paths), hence rtol 1e-14.
+    # elementwise numpy ufuncs on arrays vs 0-d arrays: equal up to a few ulp of libm, but a numpy
+    # build may use SIMD (e.g. AVX-512) pow/exp/sqrt for arrays that differ from the scalar path by
+    # 1-4 ulp, amplified by ~20 flops: ROUND_OFF (rtol 1e-13) keeps a >100x margin over that and is
+    # still far below any formula error. lambda_s = mu_b - 2/3 mu_s cancels up to ~85x at these
+    # states, so it gets an absolute tolerance of 1e-13 * mu_s (as test_matches_second_transcription).
     rng = np.random.default_rng(7)
     n = 12
     phi = rng.uniform(0.0, 0.5, n)
@@ -309,12 +312,13 @@ def test_array_inputs_match_scalar_loop():
                                    chi_derivative=opt)
             for f in FIELDS:
                 assert np.shape(getattr(one, f)) == ()
-                np.testing.assert_allclose(getattr(vec, f)[i], getattr(one, f), rtol=1e-14, atol=0,
+                atol = ROUND_OFF * float(one.mu_s) if f == "lambda_s" else 0.0
+                np.testing.assert_allclose(getattr(vec, f)[i], getattr(one, f), rtol=ROUND_OFF, atol=atol,
                                            err_msg=f)
         z = cooling_rate(phi, theta, d, e, g0_cs(phi))
         for i in range(n):
             np.testing.assert_allclose(z[i], cooling_rate(phi[i], theta[i], d[i], e[i], g0_cs(phi[i])),
-                                       rtol=1e-14, atol=0)
+                                       rtol=ROUND_OFF, atol=0)
 
 
 def test_broadcasting_e_array():

@@ -13,6 +13,7 @@ from scipy.integrate import solve_ivp
 
 import cohfipy as cf
 from cohfipy import homogeneous
+from cohfipy.params import G_ACCEL
 from cohfipy.physics import Physics
 
 
@@ -122,16 +123,36 @@ def test_arrays_of_cells_equal_a_scalar_loop(components):
     """What the field solver does (one call on every cell) equals what the 0-D scene does (scalars)."""
     phys = Physics(cf.Scene())
     n_1, n_2, theta, (u_1, u_2, u_g) = _random_states(12, components)
-    together = phys.sources(n_1, n_2, u_1, u_2, u_g, theta, 220.0, transport=True)
+    G = 220.0
+    together = phys.sources(n_1, n_2, u_1, u_2, u_g, theta, G, transport=True)
+    up = min(1, components - 1)   # the vertical component, as in _random_states
     for i in range(n_1.size):
-        one = phys.sources(n_1[i], n_2[i], [c[i] for c in u_1], [c[i] for c in u_2], [c[i] for c in u_g],
-                           theta[i], 220.0, transport=True)
-        for name in ("n_1", "n_2", "energy", "energy_gain", "energy_loss"):
-            assert float(getattr(together, name)[i]) == pytest.approx(float(getattr(one, name)), rel=1e-13, abs=0)
-        for name in ("mom_1", "mom_2", "mom_g"):
-            for k in range(components):
-                assert float(getattr(together, name)[k][i]) == pytest.approx(float(getattr(one, name)[k]),
-                                                                             rel=1e-13, abs=1e-300)
+        v_1, v_2, v_g = [c[i] for c in u_1], [c[i] for c in u_2], [c[i] for c in u_g]
+        one = phys.sources(n_1[i], n_2[i], v_1, v_2, v_g, theta[i], G, transport=True)
+        loc = one.local
+        # Array and scalar paths may differ by a few ulp per term (a numpy build's SIMD pow/exp/sqrt
+        # differ from libm by 1-4 ulp), and the sources are sums of terms that cancel up to ~100x at
+        # these states (-2 R_agg + 2 R_brk, gain - loss, drag + exchange + transfer + weight). So each
+        # source is compared to 1e-13 of the sum of its terms' magnitudes: >10x above that round-off,
+        # far below any wrong or missing term (which moves a source by O(its terms)).
+        rates = 2 * (abs(float(loc.r_agg)) + abs(float(loc.r_brk)))
+        scales = dict(n_1=rates, n_2=rates,
+                      energy=abs(float(one.energy_gain)) + abs(float(one.energy_loss)),
+                      energy_gain=abs(float(one.energy_gain)), energy_loss=abs(float(one.energy_loss)))
+        for name, scale in scales.items():
+            assert float(getattr(together, name)[i]) == pytest.approx(float(getattr(one, name)), rel=0,
+                                                                      abs=1e-13 * scale), name
+        for k in range(components):
+            # one scale for the three species in component k: every term of their momentum balances
+            scale = (abs(float(loc.beta_1) * (v_g[k] - v_1[k])) + abs(float(loc.beta_2) * (v_g[k] - v_2[k]))
+                     + abs(float(loc.k_21) * (v_2[k] - v_1[k]))
+                     + 2 * phys.m_1 * (abs(float(loc.r_brk) * v_2[k]) + abs(float(loc.r_agg) * v_1[k])))
+            if k == up:
+                scale += (float(loc.phi_1) + float(loc.phi_2)) * (G + phys.rho_s * G_ACCEL) \
+                    + float(loc.eps_g) * (G + phys.rho_g * G_ACCEL)
+            for name in ("mom_1", "mom_2", "mom_g"):
+                assert float(getattr(together, name)[k][i]) == pytest.approx(float(getattr(one, name)[k]), rel=0,
+                                                                             abs=1e-13 * scale), (name, k)
         assert float(together.local.kinetic.mu_s[i]) == pytest.approx(float(one.local.kinetic.mu_s), rel=1e-13)
 
 
@@ -289,7 +310,12 @@ def test_sources_are_differentiable_by_complex_step():
         # of each output's size): 1e-6 of the largest derivative separates a lost imaginary part
         # (an O(1) error) from noise
         np.testing.assert_allclose(cs, fd, rtol=1e-5, atol=1e-6 * scale, err_msg=f"d/d {key}[{i}]")
-        assert np.real(at(1j * step)) == pytest.approx(np.real(reference), rel=1e-15, abs=0)
+        # the real part of a complex evaluation goes through complex pow/exp/sqrt, which need not
+        # round like the real ones (SIMD real paths differ from libm by a few ulp), amplified by the
+        # sources' cancellation (up to ~100x): 1e-13 (equal to the bit here), still far below what
+        # a complex code path that computes something else (another branch or formula taken for
+        # complex input) does to the real part
+        assert np.real(at(1j * step)) == pytest.approx(np.real(reference), rel=1e-13, abs=0)
 
 
 def test_rate_constants_give_the_reaction_rates():

@@ -44,8 +44,12 @@ def test_batched_spectra_equal_the_qz_algorithm(lin04, grid):
         ref = ref[np.abs(ref) < 1e9]
         got = row[np.isfinite(row)]
         assert len(got) == len(ref)
+        # the batched path and QZ are different algorithms on stiff pencils (moduli up to 1e9 are
+        # kept), so their agreement is round-off amplified by conditioning, and moves with LAPACK/BLAS:
+        # measured up to 1.3e-8 relative here, so 1e-6 (1e-6 s^-1 below |s| = 1) keeps ~80x margin
+        # and is still far below any wrong mode or lost branch
         for value in ref:
-            assert np.min(np.abs(got - value)) < 1e-7 * max(abs(value), 1.0), (k, value)
+            assert np.min(np.abs(got - value)) < 1e-6 * max(abs(value), 1.0), (k, value)
 
 
 def test_grid_symbols_tend_to_the_continuum(lin04):

@@ -11,7 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..physics import Physics, Sources
+from ..differentiable import magnitude
+from ..physics import Physics, Sources, pair
 from .grid import Grid
 from .state import FieldState
 
@@ -39,6 +40,17 @@ class Context:
     k_brk: np.ndarray          # R_brk = k_brk n_2 [s^-1]
     floor: float               # phantom fraction PHI_FLOOR <phi> [-]
     scheme: str = "upwind"     # face values of convection (numerics.convection)
+    #: the gas drag (beta_1, beta_2) [kg m^-3 s^-1] of the momentum balances: the closure's, or with
+    #: numerics.vanishing = "drag" the closure's at the residual fraction where a phase is below it
+    beta: tuple = None
+    #: numerics.vanishing = "neighbour": per solid phase, the cells where it is below the residual
+    #: fraction (its momentum row is replaced there); None otherwise
+    vanishing: tuple = None
+
+    @property
+    def drag(self):
+        """(beta_1, beta_2) [kg m^-3 s^-1] for the momentum balances (see ``beta``)."""
+        return self.beta if self.beta is not None else (self.src.local.beta_1, self.src.local.beta_2)
 
     @property
     def loc(self):
@@ -63,9 +75,11 @@ class Context:
 
 
 def build(physics: Physics, state: FieldState, old: FieldState, dt: float, G: float,
-          phi_mean: float, scheme: str = "upwind") -> Context:
+          phi_mean: float, scheme: str = "upwind", *, vanishing: str = "none",
+          residual_fraction: float = 0.0) -> Context:
     """The closures and derived fields of the current iterate ``state``; ``phi_mean`` is the
-    box's total solid fraction, exactly as given (it is conserved)."""
+    box's total solid fraction, exactly as given (it is conserved). ``vanishing`` and
+    ``residual_fraction``: numerics.vanishing and numerics.residual_fraction (docs/fields.md)."""
     g = physics.v_1
     alpha = state.fractions(g)
     alpha_old = old.fractions(g)
@@ -76,7 +90,29 @@ def build(physics: Physics, state: FieldState, old: FieldState, dt: float, G: fl
                           phi=phi, transport=True)
     k_agg, k_brk = physics.rate_constants(src.local, state.n_1, theta)
     floor = PHI_FLOOR * float(np.mean(alpha[0] + alpha[1]))
-    return Context(state.grid, physics, state, old, dt, G, src, alpha, alpha_old, k_agg, k_brk, floor, scheme)
+    ctx = Context(state.grid, physics, state, old, dt, G, src, alpha, alpha_old, k_agg, k_brk, floor, scheme)
+    below = (alpha[0] < residual_fraction, alpha[1] < residual_fraction)
+    if vanishing == "drag" and physics.has_gas and (below[0].any() or below[1].any()):
+        ctx.beta = residual_drag(physics, state, alpha, phi, src.local, residual_fraction, below)
+    elif vanishing == "neighbour":
+        ctx.vanishing = below
+    return ctx
 
 
-__all__ = ["Context", "build", "PHI_FLOOR"]
+def residual_drag(physics: Physics, state: FieldState, alpha, phi, loc, residual_fraction, below):
+    """(beta_1, beta_2) [kg m^-3 s^-1]: the drag closure's, except where a solid phase is below
+    ``residual_fraction``; there, the closure evaluated with that phase's fraction raised to it
+    (as OpenFOAM's multiphaseEuler evaluates drag at max(alpha, residualAlpha)). A vanishing
+    phase then relaxes to the gas at a finite rate per particle instead of at a rate that vanishes
+    with it, and its velocity stays bounded; the drag is an exchange pair, so the mixture
+    momentum is untouched, and nothing changes in cells where both phases are above the fraction."""
+    raised = [np.maximum(alpha[i], residual_fraction) for i in range(2)]
+    total = phi + (raised[0] - alpha[0]) + (raised[1] - alpha[1])
+    slip = [magnitude([g - u for g, u in zip(state.u[2], state.u[i])]) for i in range(2)]
+    physics_args = (total, pair(raised[0], raised[1]), pair(slip[0], slip[1]),
+                    pair(physics.d_1 + 0.0 * total, physics.d_2 + 0.0 * total), physics.rho_g, physics.mu_g)
+    beta = physics.drag(*physics_args)
+    return tuple(np.where(below[i], beta[i], (loc.beta_1, loc.beta_2)[i]) for i in range(2))
+
+
+__all__ = ["Context", "build", "residual_drag", "PHI_FLOOR"]

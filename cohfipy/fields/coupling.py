@@ -87,7 +87,8 @@ class Stepper:
     # ------------------------------------------------------------------ one step
     def _sweep(self, it: FieldState, old: FieldState, dt: float, stats: StepStats):
         g, num = self.grid, self.numerics
-        ctx = context.build(self.physics, it, old, dt, self.G, self.phi_mean, self.numerics.convection)
+        ctx = context.build(self.physics, it, old, dt, self.G, self.phi_mean, num.convection,
+                            vanishing=num.vanishing, residual_fraction=num.residual_fraction)
         flux = it.flux
         if self.fipy is not None:
             return self._sweep_fipy(ctx, it, stats)
@@ -234,15 +235,16 @@ class Stepper:
         value = candidates[limit]
         if value < num.dt_min:
             return float(num.dt_min), "dt_min"
-        if limit != "sweeps":
-            self._cost = dict(self._cost, dt=value)   # the rule goes on from where the cap put dt
+        if limit != "sweeps":   # the rule goes on from where the cap put dt
+            self._cost.update(dt=value, direction=1, sweeps=0, time=0.0, steps=0, rate=math.inf)
         return float(value), limit
 
     def _cost_rule(self, dt: float, stats: StepStats) -> float:
         """MFIX's ADJUSTDT on sweeps: every COST_WINDOW steps compare the sweeps spent per simulated
         second (retried attempts included) with the previous window's; keep moving dt by DT_FACTOR
-        in the same direction while that falls, turn round when it does not. A retry halves dt
-        (in advance) and turns the rule downwards."""
+        in the same direction unless it rose by more than one sweep a step would explain, and turn
+        round when it did. A retry halves dt (in advance) and turns the rule downwards; a cap
+        (dt_max, CFL) turns it upwards again, so it can come back down from the cap."""
         c = self._cost
         if stats.retries:
             c.update(direction=-1, sweeps=0, time=0.0, steps=0, rate=math.inf, dt=dt)
@@ -254,7 +256,12 @@ class Stepper:
         if c["steps"] < COST_WINDOW:
             return base
         rate = c["sweeps"] / c["time"]
-        if rate >= c["rate"]:
+        # sweeps are whole numbers: going up, a rise of one sweep a step is noise, not a trend (at 4
+        # sweeps a step it alone moves the rate by 25 %, and turned the rule round at random); going
+        # down, any rise turns it round. The bias to longer steps is deliberate: a step also costs
+        # what the sweep count does not see (closures, assembly, output checks)
+        noise = c["steps"] / c["sweeps"] if c["direction"] > 0 else 0.0
+        if rate > c["rate"] * (1.0 + noise) or (c["direction"] < 0 and rate >= c["rate"]):
             c["direction"] = -c["direction"]
         c.update(rate=rate, sweeps=0, time=0.0, steps=0)
         c["dt"] = base * DT_FACTOR ** c["direction"]

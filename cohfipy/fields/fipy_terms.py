@@ -110,20 +110,21 @@ def momentum(dec: Declarations, ctx, c, flux):
     blk = momentum_balance.assemble(ctx, c, flux)     # its explicit forces, per field
     v = g.volume
     variables = [dec.cell(ctx.state.u[k][c], old=ctx.old.u[k][c]) for k in range(3)]
-    phi = ctx.alpha[0] + ctx.alpha[1]
     kin = loc.kinetic
     r_agg, r_brk = 2.0 * ctx.physics.m_1 * loc.r_agg, 2.0 * ctx.physics.m_1 * loc.r_brk
+    beta_1, beta_2 = ctx.drag
     # couplings per row: (k, other, rate) with rate the coefficient on the right of '=='
-    couplings = {0: [(0, -(loc.beta_1 + loc.k_21 + r_agg)), (2, loc.beta_1), (1, loc.k_21 + r_brk)],
-                 1: [(1, -(loc.beta_2 + loc.k_21 + r_brk)), (2, loc.beta_2), (0, loc.k_21 + r_agg)],
-                 2: [(2, -(loc.beta_1 + loc.beta_2)), (0, loc.beta_1), (1, loc.beta_2)]}
+    couplings = {0: [(0, -(beta_1 + loc.k_21 + r_agg)), (2, beta_1), (1, loc.k_21 + r_brk)],
+                 1: [(1, -(beta_2 + loc.k_21 + r_brk)), (2, beta_2), (0, loc.k_21 + r_agg)],
+                 2: [(2, -(beta_1 + beta_2)), (0, beta_1), (1, beta_2)]}
     eqs = []
     for k in range(3):
         floor = ctx.floor if k < 2 else 0.0
         coeff = dec.cell(rho[k] * (ctx.alpha[k] + floor), old=rho[k] * (ctx.alpha_old[k] + floor))
         mass = [ctx.mass_flux(k, a, flux) / g.area(a) for a in range(g.dim)]
         if k == 0:
-            diffusion = dec.face([g.face_average(ctx.alpha[0] / phi * kin.mu_s, a) for a in range(g.dim)])
+            share = momentum_balance.solids_shares(ctx.alpha)[0]
+            diffusion = dec.face([g.face_average(share * kin.mu_s, a) for a in range(g.dim)])
         elif k == 2:
             diffusion = dec.face([g.face_average(ctx.alpha[2] * ctx.physics.mu_g, a) for a in range(g.dim)])
         else:

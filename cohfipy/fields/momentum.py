@@ -56,8 +56,7 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
     rho = ctx.density
     blk = BlockStencil(g, 3)
     vertical = c == g.vertical
-    phi = ctx.alpha[0] + ctx.alpha[1]
-    share = (ctx.alpha[0] / phi, ctx.alpha[1] / phi)                # the sizes' shares of the solids stress
+    share = solids_shares(ctx.alpha)                                # the sizes' shares of the solids stress
     kin = loc.kinetic
     grad_p = g.cell_gradient(st_new.p, c)
     grad_ps = g.cell_gradient(kin.pressure, c)
@@ -86,7 +85,7 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
         st.source(force)
     v = g.volume
     # drag: beta_i (u_g - u_i) on phase i, the opposite on the gas; K21 (u_2 - u_1) on singlets
-    for i, beta in ((0, loc.beta_1), (1, loc.beta_2)):
+    for i, beta in enumerate(ctx.drag):
         blk.local[i][i] += beta * v
         blk.couple(i, 2, -beta)
         blk.local[2][2] += beta * v
@@ -101,7 +100,43 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
     blk.couple(0, 1, -r_brk)
     blk.local[1][1] += r_brk * v
     blk.couple(1, 0, -r_agg)
+    if ctx.vanishing is not None:
+        for k in range(2):
+            if ctx.vanishing[k].any():
+                neighbour_rule(blk, k, ctx.vanishing[k], rho[k] * ctx.floor / ctx.dt + ctx.drag[k])
     return blk
+
+
+def solids_shares(alpha):
+    """(phi_1/phi, phi_2/phi) per cell [-], each size's share of the solids stress; where a cell
+    holds no solids at all, the singlets take it all (the stress is zero there anyway)."""
+    phi = alpha[0] + alpha[1]
+    safe = np.where(phi > 0.0, phi, 1.0)
+    return np.where(phi > 0.0, alpha[0] / safe, 1.0), np.where(phi > 0.0, alpha[1] / safe, 0.0)
+
+
+def neighbour_rule(blk: BlockStencil, k: int, dilute, scale):
+    """MFIX's dilute-cell rule (numerics.vanishing = "neighbour"): in the cells ``dilute``, phase
+    k's momentum row becomes u_k = the mean of u_k over its face neighbours that are not dilute, or
+    u_k = u_g where every neighbour is dilute. ``scale`` [kg m^-3 s^-1] (per cell) sizes the new
+    row like the old one. The row no longer balances forces, so the mixture momentum is not
+    conserved to round-off where it acts (by up to rho_s residual_fraction |u_k - u_k,neighbours|)."""
+    g = blk.grid
+    st = blk.fields[k]
+    v = g.volume * scale
+    count = sum((~dilute[g.plus[a]]).astype(float) + (~dilute[g.minus[a]]).astype(float) for a in range(g.dim))
+    weight = np.where(count > 0, 1.0 / np.maximum(count, 1.0), 0.0) * v
+    for b in range(blk.m):
+        blk.local[k][b] = np.where(dilute, 0.0, blk.local[k][b])
+    st.diag = np.where(dilute, 0.0, st.diag)
+    blk.local[k][k] = np.where(dilute, v, blk.local[k][k])
+    blk.local[k][2] = np.where(dilute & (count == 0), -v, blk.local[k][2])
+    st.rhs = np.where(dilute, 0.0, st.rhs)
+    for a in range(g.dim):
+        # row i's coefficient on plus_a(i) is up[a][i]; on minus_a(i) it is down[a][minus_a(i)]
+        st.up[a] = np.where(dilute, -weight * ~dilute[g.plus[a]], st.up[a])
+        row_of_down = dilute[g.plus[a]]     # down[a][j] sits in the row of cell plus_a(j)
+        st.down[a] = np.where(row_of_down, -weight[g.plus[a]] * ~dilute, st.down[a])
 
 
 def pressure_coefficients(ctx: Context, blk: BlockStencil) -> np.ndarray:
@@ -120,6 +155,9 @@ def pressure_coefficients(ctx: Context, blk: BlockStencil) -> np.ndarray:
     from .solvers import small_inverse
 
     rhs = np.stack(ctx.alpha, axis=1) * ctx.grid.volume
+    if ctx.vanishing is not None:   # a row the neighbour rule replaced does not feel the pressure
+        for k in range(2):
+            rhs[ctx.vanishing[k], k] = 0.0
     return np.einsum("nij,nj->in", small_inverse(blocks), rhs)
 
 
@@ -137,4 +175,4 @@ def solve(ctx: Context, c: int, flux, solver):
     return [x[:, k] for k in range(3)], pressure_coefficients(ctx, blk), residual, info
 
 
-__all__ = ["assemble", "solve", "pressure_coefficients", "stress_divergence"]
+__all__ = ["assemble", "solve", "pressure_coefficients", "stress_divergence", "solids_shares", "neighbour_rule"]
