@@ -109,6 +109,8 @@ class Physics:
         self.theta_floor = scene.numerics.theta_floor            # [m^2 s^-2]
         self.names = dict(scene.all_closures)
         self.drag = registry.guarded("drag", self.names["drag"])
+        #: total solid fractions where the drag law jumps (a closure's ``phi_jumps``) [-]
+        self.drag_jumps = tuple(getattr(getattr(self.drag, "__wrapped_closure__", self.drag), "phi_jumps", ()))
         self.radial = registry.guarded("radial", self.names["radial"])
         self.kinetic = registry.guarded("kinetic", self.names["kinetic"])
         self.solids_drag = registry.guarded("solids_drag", self.names["solids_drag"])
@@ -165,7 +167,7 @@ class Physics:
         return g0, (one_size(phi + h) - one_size(phi - h)) / (2.0 * h)
 
     def local(self, n_1, n_2, theta, slip_1, slip_2, slip_12, *, phi=None, transport=True,
-              check=False) -> Local:
+              check=False, drag_phi=None) -> Local:
         """Local closures at number densities n_i [m^-3], theta [m^2 s^-2] and slip magnitudes
         |u_g - u_1|, |u_g - u_2|, |u_1 - u_2| [m s^-1].
 
@@ -176,6 +178,8 @@ class Physics:
         (Case I), where Koch-Hill-Benyahia drag jumps by 10 % and round-off would flip it.
         ``check=True`` checks every closure's result (finite, sign; :func:`closures.check_result`),
         naming the first that fails: the diagnosis of a run that produced a non-finite value.
+        ``drag_phi``: the total solid fraction the drag law is evaluated at, when it differs from
+        ``phi`` (the field scenes keep a cell on one side of a jump of the law within a step).
         """
         def checked(kind, result, *args):
             if check:   # kind "kinetic.cooling_rate" is the kinetic closure's fast path
@@ -192,7 +196,7 @@ class Physics:
                                      kind=self.options.collision_rates)
         if self.has_gas:
             # both species in one vectorised call (the drag laws broadcast over a leading axis)
-            args = (phi, pair(phi_1, phi_2), pair(slip_1, slip_2),
+            args = (phi if drag_phi is None else drag_phi, pair(phi_1, phi_2), pair(slip_1, slip_2),
                     pair(self.d_1 + 0.0 * phi, self.d_2 + 0.0 * phi), self.rho_g, self.mu_g)
             beta_1, beta_2 = checked("drag", self.drag(*args), *args)
         else:
@@ -233,7 +237,7 @@ class Physics:
         return c_11 * n_1 * loc.s_agg, c_12 * n_1 * loc.s_brk
 
     def sources(self, n_1, n_2, u_1, u_2, u_g, theta, G, *, phi=None, transport=True,
-                check=False) -> Sources:
+                check=False, drag_phi=None) -> Sources:
         """Gradient-free sources of docs/model.md §5 (the homogeneous scene is exactly these).
 
         u_1, u_2, u_g: velocities [m s^-1] as sequences of 1-3 components (see the module doc);
@@ -250,7 +254,7 @@ class Physics:
         w_2 = [g - b for g, b in zip(u_g, u_2)]
         w_21 = [b - a for a, b in zip(u_1, u_2)]             # u_2 - u_1
         loc = self.local(n_1, n_2, theta, magnitude(w_1), magnitude(w_2), magnitude(w_21), phi=phi,
-                         transport=transport, check=check)
+                         transport=transport, check=check, drag_phi=drag_phi)
         m_1, m_2, m_g = [], [], []
         for k in range(components):
             drag_1, drag_2 = loc.beta_1 * w_1[k], loc.beta_2 * w_2[k]

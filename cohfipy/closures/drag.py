@@ -99,6 +99,11 @@ def koch_hill_benyahia(phi, phi_i, slip, d_i, rho_g, mu_g):
     return 18.0 * mu_g * eps_g**2 * phi_i * _koch_hill_F(phi, re) / d_i**2
 
 
+#: solid fractions where the law jumps (the dilute branch, phi <= 0.01, ends at a ~10 % step of
+#: F): the field scenes keep each cell on the branch it started a time step on (fields.context)
+koch_hill_benyahia.phi_jumps = (0.01,)
+
+
 def _wen_yu_cd(re):
     """Schiller-Naumann drag coefficient with the Newton plateau C_d = 0.44 above Re = 1000."""
     re = maximum(re, 1e-300)

@@ -84,10 +84,9 @@ def build(physics: Physics, state: FieldState, old: FieldState, dt: float, G: fl
     alpha = state.fractions(g)
     alpha_old = old.fractions(g)
     theta = np.maximum(state.theta, physics.theta_floor)
-    phi = alpha[0] + alpha[1]
-    phi = np.where(np.abs(phi - phi_mean) <= PHI_SNAP * phi_mean, phi_mean, phi)
+    phi = snapped(alpha[0] + alpha[1], phi_mean)
     src = physics.sources(state.n_1, state.n_2, state.u[0], state.u[1], state.u[2], theta, G,
-                          phi=phi, transport=True)
+                          phi=phi, transport=True, drag_phi=branch_phi(physics, phi, alpha_old, phi_mean))
     k_agg, k_brk = physics.rate_constants(src.local, state.n_1, theta)
     floor = PHI_FLOOR * float(np.mean(alpha[0] + alpha[1]))
     ctx = Context(state.grid, physics, state, old, dt, G, src, alpha, alpha_old, k_agg, k_brk, floor, scheme)
@@ -97,6 +96,28 @@ def build(physics: Physics, state: FieldState, old: FieldState, dt: float, G: fl
     elif vanishing == "neighbour":
         ctx.vanishing = below
     return ctx
+
+
+def snapped(phi, phi_mean):
+    """phi [-] with the cells within PHI_SNAP of the box mean set to it exactly."""
+    return np.where(np.abs(phi - phi_mean) <= PHI_SNAP * phi_mean, phi_mean, phi)
+
+
+def branch_phi(physics: Physics, phi, alpha_old, phi_mean):
+    """The total solid fraction the drag law sees: phi, except that a cell which started the time
+    step on one side of a jump of the law (physics.drag_jumps: Koch-Hill-Benyahia's 10 % at
+    0.01) is held on that side, at the jump, until the step ends. Without this a cell whose phi
+    crosses the jump between sweeps flips the drag by 10 % from sweep to sweep and the step's sweeps
+    stall (measured: the seeded 2-D riser at phi = 0.01, whose every cell starts within 1e-6 of
+    the jump). The fraction it differs by is the cell's change within one step; between steps a
+    cell crosses freely. None when the law has no jumps."""
+    if not physics.drag_jumps:
+        return None
+    before = snapped(alpha_old[0] + alpha_old[1], phi_mean)
+    out = phi
+    for jump in physics.drag_jumps:
+        out = np.where(before <= jump, np.minimum(out, jump), np.maximum(out, np.nextafter(jump, 1.0)))
+    return out
 
 
 def residual_drag(physics: Physics, state: FieldState, alpha, phi, loc, residual_fraction, below):

@@ -35,6 +35,7 @@ from .state import FieldState
 TARGET_SWEEPS = 6    # dt_control "target": a step converging in about this many sweeps keeps its time step
 COST_WINDOW = 5      # dt_control "cost": steps over which the sweeps per simulated second are measured
 DT_FACTOR = 1.1      # dt_control "cost": the change of dt per window (MFIX's DT_FAC = 0.9, inverted)
+STALL_WINDOW = 5     # sweeps over which a step's convergence rate is judged (from sweep 2 x this on)
 #: what can set the next time step (StepStats.limit; the run adds "frame": shortened to land on an
 #: output time, and "end")
 LIMITS = ("cfl", "sweeps", "dt_max", "dt_min")
@@ -172,16 +173,19 @@ class Stepper:
         it.t, it.step, it.dt = state.t + dt, state.step + 1, dt
         stats = StepStats()
         self._attempt = stats
-        for _ in range(self.numerics.sweeps):
+        num = self.numerics
+        worst_by_sweep = []
+        for _ in range(num.sweeps):
             worst = self._sweep(it, state, dt, stats)
             stats.sweeps += 1
-            if worst <= self.numerics.sweep_tolerance:
+            if worst <= num.sweep_tolerance:
                 stats.seconds = time.perf_counter() - start
                 return it, stats
-        measured = {k: v for k, v in stats.residuals.items() if v == v}
-        worst = max(measured, key=measured.get)
-        raise NotConverged(f"{self.numerics.sweeps} sweeps without convergence (worst residual "
-                           f"{worst} = {measured[worst]:.3g})")
+            worst_by_sweep.append(worst)
+            if _cannot_converge(worst_by_sweep, num.sweep_tolerance, num.sweeps):
+                raise NotConverged(f"stalled after {stats.sweeps} sweeps ({_worst(stats)}): at its rate of "
+                                   f"the last {STALL_WINDOW} sweeps it would not converge in {num.sweeps}")
+        raise NotConverged(f"{num.sweeps} sweeps without convergence ({_worst(stats)})")
 
     def advance(self, state: FieldState) -> tuple:
         """A step with the state's planned dt, halved until it converges (down to dt_min);
@@ -230,7 +234,8 @@ class Stepper:
             swept = dt * min(1.5, max(0.5, (TARGET_SWEEPS / max(stats.sweeps, 1)) ** 0.5))
         else:
             swept = self._cost_rule(dt, stats)
-        candidates = {"sweeps": swept, "cfl": self.cfl_dt(state), "dt_max": num.dt_max}
+        # in this order, so that a cap the sweep rule merely reached is named as the cap
+        candidates = {"dt_max": num.dt_max, "cfl": self.cfl_dt(state), "sweeps": swept}
         limit = min(candidates, key=candidates.get)
         value = candidates[limit]
         if value < num.dt_min:
@@ -266,6 +271,29 @@ class Stepper:
         c.update(rate=rate, sweeps=0, time=0.0, steps=0)
         c["dt"] = base * DT_FACTOR ** c["direction"]
         return c["dt"]
+
+def _cannot_converge(worst, tolerance, sweeps) -> bool:
+    """True when the worst residual, falling at its geometric rate over the last STALL_WINDOW
+    sweeps, would not reach ``tolerance`` within ``sweeps`` in all: the step is retried with a
+    smaller dt now instead of spending the remaining sweeps (a cell chattering across a jump of a
+    closure, such as Koch-Hill-Benyahia's at phi = 0.01, stalls a step this way)."""
+    done = len(worst)
+    if done < 2 * STALL_WINDOW:
+        return False
+    now, then = worst[-1], worst[-1 - STALL_WINDOW]
+    if not (now > 0.0 and then > 0.0):
+        return False
+    rate = (now / then) ** (1.0 / STALL_WINDOW)
+    if rate >= 1.0:
+        return True
+    return math.log(tolerance / now) / math.log(rate) > sweeps - done
+
+
+def _worst(stats) -> str:
+    measured = {k: v for k, v in stats.residuals.items() if v == v}
+    name = max(measured, key=measured.get)
+    return f"worst residual {name} = {measured[name]:.3g}"
+
 
 def _change(new, old, *, scale=None):
     scale = float(np.max(np.abs(new))) if scale is None else float(scale)

@@ -151,6 +151,8 @@ def pressure_coefficients(ctx: Context, blk: BlockStencil) -> np.ndarray:
     for k in range(3):
         st = blk.fields[k]
         neighbours = sum(st.up[a] + st.down[a][g.minus[a]] for a in range(g.dim))   # <= 0
+        if ctx.vanishing is not None and k < 2:   # a row the neighbour rule replaced keeps its diagonal
+            neighbours = np.where(ctx.vanishing[k], 0.0, neighbours)
         blocks[:, k, k] += neighbours
     from .solvers import small_inverse
 

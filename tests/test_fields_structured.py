@@ -1,0 +1,231 @@
+"""Fields in structured flow: vanishing phases, the time-step controller, stalled sweeps.
+
+A solid phase can all but vanish from a cell (doublets in the dilute cells between plugs).
+numerics.vanishing treats its momentum there; these tests check that the treatment keeps the
+velocities physical where the phase is five decades below its mean, that it conserves what the
+balances conserve, and that it changes nothing while no cell is below numerics.residual_fraction.
+The step controller is checked on what it must do: a massless fast phase does not set dt, a step
+that converges cheaply lets dt grow, a stalled step is given up early, and the run says what set
+its steps.
+"""
+import math
+
+import numpy as np
+import pytest
+
+import cohfipy as cf
+from cohfipy import cli
+from cohfipy.fields import context, coupling
+from cohfipy.fields import run as field_run
+from cohfipy.fields.grid import Grid
+from cohfipy.fields.state import FieldState
+from cohfipy.params import G_ACCEL
+from cohfipy.physics import Physics
+from cohfipy.stability import Linearization
+
+CELLS = 32
+
+
+def column_scene(**sets):
+    return cf.apply_settings(cf.Scene(), {"box.cells": f"1,{CELLS},1", "numerics.frames": 1, "end_time": 0.01,
+                                          **sets})
+
+
+def vanishing_column(scene):
+    """A 1-D column of mean solid fraction 0.01 (the scene's: G carries exactly its weight) whose
+    doublets fall from phi_2 = 1e-3 to 1e-8 over four cells and rise back over four more (five
+    decades, below numerics.residual_fraction = 1e-6 between), everything at rest: the start of a
+    manufactured structured state."""
+    grid = Grid.of(scene.box, "1d")
+    phys = Physics(scene)
+    y = np.arange(CELLS)
+    ramp = np.clip((y - 8) / 4.0, 0, 1) * np.clip((28 - y) / 4.0, 0, 1)     # 0 ... 1 ... 0
+    phi_2 = 1e-3 * 10.0 ** (-5.0 * ramp)
+    st = FieldState.uniform(grid, n_1=(0.01 - np.mean(phi_2)) / phys.v_1, theta=1e-5, dt=scene.numerics.dt_initial)
+    st.n_2 = phi_2 / (2.0 * phys.v_1)
+    return st, phys
+
+
+def stokes_terminal_slip(d, scene):
+    """(rho_s - rho_g) g d^2 / (18 mu_g) [m s^-1]: every drag law here is at least Stokes drag, so
+    no particle of diameter d falls faster than this relative to the gas under its buoyant weight."""
+    p, g = scene.particles, scene.gas
+    return (p.rho - g.rho) * G_ACCEL * d**2 / (18.0 * g.mu)
+
+
+@pytest.mark.parametrize("vanishing", ["drag", "neighbour", "none"])
+def test_a_phase_five_decades_down_keeps_physical_velocities(vanishing):
+    """Wherever the doublets all but vanish, their slip stays below a doublet's terminal slip plus
+    the largest gas speed (the bound the physics sets), particles are conserved to round-off, and
+    with the drag treatment (an exchange pair) the mixture momentum too."""
+    # non-cohesive: nothing aggregates, so the doublets stay as scarce as they start (cohesive
+    # singlets would refill the gap with doublets within milliseconds)
+    scene = column_scene(**{"numerics.vanishing": vanishing, "closures.cohesion": "non_cohesive"})
+    start, phys = vanishing_column(scene)
+    bound = stokes_terminal_slip(phys.d_2, scene)
+    worst = []
+
+    def watch(st, _):
+        gas = np.max(np.abs(st.u[2][0]))
+        worst.append((np.max(np.abs(st.u[1][0] - st.u[2][0])) - gas, np.max(np.abs(st.u[0][0] - st.u[2][0])) - gas))
+
+    res = field_run.run(scene, "1d", initial=start, on_step=watch)
+    assert max(w[0] for w in worst) < bound
+    assert max(w[1] for w in worst) < stokes_terminal_slip(phys.d_1, scene)
+    volume = res.series["particle_volume"]
+    assert np.max(np.abs(volume - volume[0])) < 1e-12 * volume[0]
+    scale = phys.rho_s * 0.01 * np.max(np.abs(res.series["slip_singlet"]))
+    drift = np.max(np.abs(res.series["mixture_momentum"])) / scale
+    if vanishing == "drag":
+        assert drift < 1e-8
+    assert np.min(res.state.n_2) * 2 * phys.v_1 < 1e-7        # the doublets did stay nearly absent
+
+
+def test_nothing_changes_while_no_cell_is_below_the_residual_fraction():
+    """From the homogeneous steady state (doublets everywhere, phi_2 ~ 1e-3) with a seeded wave,
+    the treatments give the very same run as none: they act only below the threshold."""
+    scene0 = cf.Scene(solids_fraction=0.04)
+    base = Linearization(scene0).base
+    runs = {}
+    for vanishing in ("none", "drag", "neighbour"):
+        scene = column_scene(solids_fraction=0.04, end_time=0.005, **{"numerics.vanishing": vanishing})
+        grid = Grid.of(scene.box, "1d")
+        start = FieldState.steady(grid, base, dt=scene.numerics.dt_initial, perturbation=1e-3)
+        runs[vanishing] = field_run.run(scene, "1d", initial=start).state
+    assert min(np.min(runs["none"].n_2), np.min(runs["none"].n_1)) * Physics(scene0).v_1 > 1e-4
+    for vanishing in ("drag", "neighbour"):
+        for name in ("n_1", "n_2", "theta", "p"):
+            np.testing.assert_array_equal(getattr(runs[vanishing], name), getattr(runs["none"], name))
+        np.testing.assert_array_equal(np.array(runs[vanishing].u), np.array(runs["none"].u))
+
+
+def test_residual_drag_is_the_closure_at_the_residual_fraction():
+    """Below the threshold the drag is the closure's at phi_i = residual_fraction (a hand
+    evaluation of the closure there), above it the closure's own, cell by cell."""
+    scene = column_scene()
+    start, phys = vanishing_column(scene)
+    start.u[2][0] = np.full(CELLS, 0.2)
+    r = 1e-6
+    ctx = context.build(phys, start, start, 1e-4, phys.mean_pressure_gradient(0.01), 0.01,
+                        vanishing="drag", residual_fraction=r)
+    phi_1, phi_2 = start.n_1 * phys.v_1, start.n_2 * 2 * phys.v_1
+    below = phi_2 < r
+    assert below.any() and not below.all()
+    beta_1, beta_2 = ctx.drag
+    np.testing.assert_array_equal(beta_1, ctx.loc.beta_1)
+    np.testing.assert_array_equal(beta_2[~below], ctx.loc.beta_2[~below])
+    i = int(np.flatnonzero(below)[0])
+    _, by_hand = phys.drag(phi_1[i] + r, np.array([phi_1[i], r]), np.array([0.2, 0.2]),
+                           np.array([phys.d_1, phys.d_2]), phys.rho_g, phys.mu_g)
+    assert beta_2[i] == pytest.approx(float(by_hand), rel=1e-12)
+    # per particle it is the drag of a doublet, r / phi_2 times the vanishing closure value
+    assert beta_2[i] / ctx.loc.beta_2[i] == pytest.approx(r / phi_2[i], rel=0.05)
+
+
+# ---------------------------------------------------------------------------- the step controller
+
+def stepper(**sets):
+    scene = column_scene(**sets)
+    grid = Grid.of(scene.box, "1d")
+    phys = Physics(scene)
+    return coupling.Stepper(phys, grid, scene.numerics, scene.options, phys.mean_pressure_gradient(0.01), 0.01), \
+        grid, phys
+
+
+def test_a_massless_fast_phase_does_not_set_the_time_step():
+    step, grid, phys = stepper()
+    st = FieldState.uniform(grid, n_1=0.01 / phys.v_1, theta=1e-5, dt=1e-4)
+    st.flux[0][0][:] = 0.05
+    st.flux[2][0][:] = 0.2
+    st.flux[1][0][:] = 5.0                           # doublets at 5 m/s ...
+    h = grid.spacing[0]
+    assert step.cfl_dt(st) == pytest.approx(0.5 * h / 0.2)        # ... but there are none
+    st.n_2[:] = 1e-3 / (2 * phys.v_1)                               # now they carry mass
+    assert step.cfl_dt(st) == pytest.approx(0.5 * h / 5.0)
+    st.n_2[:] = 0.0
+    st.n_2[3] = 1e-3 / (2 * phys.v_1)   # one cell with doublets: its downwind face counts
+    assert step.cfl_dt(st) == pytest.approx(0.5 * h / 5.0)
+
+
+def _stats(sweeps, retries=0):
+    return coupling.StepStats(sweeps=sweeps, retries=retries)
+
+
+def test_a_cheaply_converging_step_grows_and_a_costly_one_shrinks():
+    """The cost rule: at a constant sweep count the sweeps per simulated second fall as dt grows,
+    so dt grows by DT_FACTOR a window; when sweeps rise faster than dt (2 -> 30), it turns round;
+    a retry turns it down at once."""
+    step, grid, phys = stepper(**{"numerics.dt_max": 1.0})
+    st = FieldState.uniform(grid, n_1=0.01 / phys.v_1, theta=1e-5, dt=1e-5)   # at rest: no CFL limit
+    dt = 1e-5
+    for _ in range(4 * coupling.COST_WINDOW):
+        dt, limit = step.next_dt(st, dt, _stats(3))
+    assert limit == "sweeps"
+    assert dt == pytest.approx(1e-5 * coupling.DT_FACTOR ** 4, rel=1e-12)
+    grown = dt
+    for sweeps in (6, 12, 24, 36):    # sweeps per step explode: the rate rises, the rule turns round
+        for _ in range(coupling.COST_WINDOW):
+            dt, _ = step.next_dt(st, dt, _stats(sweeps))
+    assert dt < grown * coupling.DT_FACTOR ** 2
+    before = dt
+    dt, _ = step.next_dt(st, dt, _stats(3, retries=1))
+    assert step._cost["direction"] == -1 and dt == before
+    step_t, _, _ = stepper(**{"numerics.dt_control": "target", "numerics.dt_max": 1.0})
+    assert step_t.next_dt(st, 1e-5, _stats(2))[0] == pytest.approx(1.5e-5)   # (6/2)^0.5 capped at 1.5
+    assert step_t.next_dt(st, 1e-5, _stats(24))[0] == pytest.approx(0.5e-5)
+
+
+def test_dt_max_and_cfl_are_named_when_they_set_the_step():
+    step, grid, phys = stepper()
+    st = FieldState.uniform(grid, n_1=0.01 / phys.v_1, theta=1e-5, dt=1e-4)
+    assert step.next_dt(st, 2.5e-4, _stats(2)) == (2.5e-4, "dt_max")
+    st.flux[2][0][:] = 2.0                                   # gas at 2 m/s: 0.5 h / 2 = 1.1e-5 s
+    dt, limit = step.next_dt(st, 2.5e-4, _stats(2))
+    assert limit == "cfl" and dt == pytest.approx(0.5 * grid.spacing[0] / 2.0)
+
+
+def test_a_stalled_step_is_given_up_early():
+    """A residual stuck at 3e-3 (a cell chattering across a closure's jump) is abandoned after
+    2 x STALL_WINDOW sweeps; one falling tenfold every 2 sweeps is not; one falling too slowly to
+    reach 1e-6 within 40 sweeps is."""
+    stuck = [1e-2, 5e-3] + [3e-3] * 20
+    n = 2 * coupling.STALL_WINDOW
+    assert not coupling._cannot_converge(stuck[:n - 1], 1e-6, 40)
+    assert coupling._cannot_converge(stuck[:n], 1e-6, 40)
+    fast = [10.0 ** (-0.5 * i) for i in range(12)]
+    assert not any(coupling._cannot_converge(fast[:i], 1e-6, 40) for i in range(1, 12))
+    slow = [0.9 ** i for i in range(12)]   # 0.9 a sweep from 1: 131 sweeps to 1e-6
+    assert coupling._cannot_converge(slow, 1e-6, 40)
+    assert not coupling._cannot_converge(slow, 1e-6, 1000)
+
+
+def test_the_run_says_what_set_its_steps():
+    scene = column_scene(solids_fraction=0.04, perturbation=1e-4, end_time=0.02,
+                         **{"numerics.frames": 4, "numerics.dt_max": 1e-3})
+    res = field_run.run(scene, "1d")
+    ts = res.report["time_step"]
+    assert sum(ts["limits"].values()) == res.report["steps"] == len(res.series["dt"]) - 1
+    assert ts["limits"]["dt_initial"] == 1 and ts["limits"].get("frame", 0) >= 3
+    assert ts["dt_min"] <= ts["dt_median"] <= ts["dt_max"] <= 1e-3
+    assert ts["dt_max"] > 10 * scene.numerics.dt_initial           # it grew from 1e-5 s
+    text = cli.format_report(res.report)
+    assert "time step min / median / max" in text and "time step set by" in text
+    assert res.stats["time_step"] == ts
+
+
+def test_direct_pressure_solve_equals_cg():
+    """The singular periodic pressure equation by a sparse LU (first equation replaced by x_0 = 0,
+    then the mean removed) equals CG + Ruge-Stueben's answer."""
+    from cohfipy.fields.operators import Stencil
+    from cohfipy.fields.solvers import LinearSolver
+
+    grid = Grid.of(cf.Scene().box, "2d")
+    rng = np.random.default_rng(3)
+    coeff = [10.0 ** rng.uniform(-3, 0, grid.n) for _ in range(grid.dim)]
+    a = Stencil(grid).diffusion(coeff).matrix()
+    b = rng.standard_normal(grid.n)
+    x_lu, _ = LinearSolver("p", "direct", singular=True).solve(a, b)
+    x_cg, _ = LinearSolver("p", "cg-rs", rtol=1e-12, maxiter=500, singular=True).solve(a, b)
+    np.testing.assert_allclose(x_lu, x_cg, atol=1e-8 * np.max(np.abs(x_cg)))
+    assert abs(np.mean(x_lu)) < 1e-12 * np.max(np.abs(x_lu))
+    assert math.isclose(np.linalg.norm(a @ x_lu - (b - b.mean())), 0.0, abs_tol=1e-9 * np.linalg.norm(b))
