@@ -100,7 +100,8 @@ class Stepper:
         u_star = [[None] * g.dim for _ in range(3)]
         d, res_abs, res_scale = None, 0.0, 0.0
         for c in range(g.dim):
-            comps, d_c, (r_c, scale_c), _ = momentum.solve(ctx, c, flux, self.solvers["momentum"])
+            comps, d_c, (r_c, scale_c), _ = momentum.solve(ctx, c, flux, self.solvers["momentum"],
+                                                           tolerance=num.sweep_tolerance, coefficients=c == 0)
             res_abs, res_scale = max(res_abs, r_c), max(res_scale, scale_c)
             for k in range(3):
                 u_star[k][c] = comps[k]
@@ -108,7 +109,7 @@ class Stepper:
         res_m = res_abs / res_scale if res_scale > 0 else 0.0
         face = gas.face_velocities(ctx, u_star, d, it.p)
         u, face, p, res_cont, _ = gas.correct(ctx, u_star, face, d, self.solvers["pressure"],
-                                              relaxation=num.pressure_relaxation)
+                                              relaxation=num.pressure_relaxation, tolerance=num.sweep_tolerance)
         change_u = max(_change(u[k][c], it.u[k][c], scale=_speed(u)) for k in range(3) for c in range(g.dim))
         it.u, it.flux, it.p = u, face, p
         theta, clip_t, res_e, _ = energy.solve(ctx, face, self.solvers["energy"],

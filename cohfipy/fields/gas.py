@@ -20,6 +20,7 @@ import numpy as np
 
 from .context import Context
 from .operators import Stencil
+from .solvers import FORCING
 
 
 def face_velocities(ctx: Context, u, d, p) -> list:
@@ -43,9 +44,11 @@ def imbalance(ctx: Context, flux) -> np.ndarray:
     return out
 
 
-def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0):
+def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0, tolerance=0.0):
     """Solve the pressure correction; returns corrected (u, flux), the new p, the relative
-    continuity residual before the correction and the solve info."""
+    continuity residual before the correction and the solve info. ``tolerance``: the sweep's
+    (numerics.sweep_tolerance): the solve leaves an imbalance of at most solvers.FORCING of it (in the L1
+    measure of the continuity residual, via |r|_1 <= sqrt(N) |r|_2)."""
     g = ctx.grid
     m = imbalance(ctx, flux)
     scale = sum(np.sum(np.abs(ctx.face_alpha(k, a, flux) * flux[k][a])) * g.area(a)
@@ -54,7 +57,8 @@ def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0):
     coeff = [sum(ctx.face_alpha(k, a, flux) * g.face_average(d[k], a) for k in range(3)) for a in range(g.dim)]
     st = Stencil(g).diffusion(coeff)
     st.rhs = -m
-    p_corr, info = solver.solve(st.matrix(), st.rhs, where=" (pressure correction)")
+    p_corr, info = solver.solve(st.matrix(), st.rhs, where=" (pressure correction)",
+                                atol=FORCING * tolerance * scale / np.sqrt(g.n))
     new_flux = [[flux[k][a] - g.face_average(d[k], a) * g.face_gradient(p_corr, a) for a in range(g.dim)]
                 for k in range(3)]
     new_u = [[u[k][c] - d[k] * g.cell_gradient(p_corr, c) for c in range(g.dim)] for k in range(3)]

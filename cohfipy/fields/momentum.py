@@ -26,6 +26,7 @@ import numpy as np
 from ..params import G_ACCEL
 from .context import Context
 from .operators import BlockStencil
+from .solvers import FORCING, small_inverse
 
 
 def stress_divergence(grid, u, mu, lam, c, *, laplacian):
@@ -154,8 +155,6 @@ def pressure_coefficients(ctx: Context, blk: BlockStencil) -> np.ndarray:
         if ctx.vanishing is not None and k < 2:   # a row the neighbour rule replaced keeps its diagonal
             neighbours = np.where(ctx.vanishing[k], 0.0, neighbours)
         blocks[:, k, k] += neighbours
-    from .solvers import small_inverse
-
     rhs = np.stack(ctx.alpha, axis=1) * ctx.grid.volume
     if ctx.vanishing is not None:   # a row the neighbour rule replaced does not feel the pressure
         for k in range(2):
@@ -163,8 +162,11 @@ def pressure_coefficients(ctx: Context, blk: BlockStencil) -> np.ndarray:
     return np.einsum("nij,nj->in", small_inverse(blocks), rhs)
 
 
-def solve(ctx: Context, c: int, flux, solver):
-    """Predicted velocities (u_1, u_2, u_g) of component c, the PEA coefficients d and the solve info."""
+def solve(ctx: Context, c: int, flux, solver, *, tolerance=0.0, coefficients=True):
+    """Predicted velocities (u_1, u_2, u_g) of component c, the PEA coefficients d (None unless
+    ``coefficients``: one component's are enough) and the solve info. ``tolerance``: the sweep's
+    (numerics.sweep_tolerance); the solve leaves a residual of at most solvers.FORCING of it relative to
+    the equation's size, the measure the sweep judges."""
     blk = assemble(ctx, c, flux)
     x0 = np.stack([ctx.state.u[k][c] for k in range(3)], axis=1).ravel()
     a = blk.matrix()
@@ -172,9 +174,10 @@ def solve(ctx: Context, c: int, flux, solver):
     # |b - A x| of the current iterate and the size of the equation, |b| + |A x| (a component
     # with no force, horizontal at rest, has |b| ~ 0: the caller normalises over all components)
     residual = (float(np.linalg.norm(b - a @ x0)), float(np.linalg.norm(b)) + float(np.linalg.norm(a @ x0)))
-    x, info = solver.solve(a, b, x0, blocks=blk.local_blocks(), where=f" (momentum, component {c})")
+    x, info = solver.solve(a, b, x0, blocks=blk.local_blocks(), where=f" (momentum, component {c})",
+                           atol=FORCING * tolerance * residual[1])
     x = x.reshape(-1, 3)
-    return [x[:, k] for k in range(3)], pressure_coefficients(ctx, blk), residual, info
+    return [x[:, k] for k in range(3)], pressure_coefficients(ctx, blk) if coefficients else None, residual, info
 
 
 __all__ = ["assemble", "solve", "pressure_coefficients", "stress_divergence", "solids_shares", "neighbour_rule"]

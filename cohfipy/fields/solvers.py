@@ -31,6 +31,9 @@ from ..params import SOLVER_METHODS as METHODS
 
 #: up to this many unknowns a failed Krylov solve falls back to a sparse LU (2-D grids: always)
 DIRECT_LIMIT = 200_000
+#: a linear solve inside a sweep leaves at most this fraction of numerics.sweep_tolerance in the
+#: residual the sweep then judges (the caller passes the matching absolute tolerance)
+FORCING = 0.01
 
 
 @dataclass
@@ -128,7 +131,7 @@ class LinearSolver:
                                        dtype=float)
         raise AssertionError(f"no preconditioner for {self.method}")   # direct solves factor per call
 
-    def _krylov(self, a, b, x0):
+    def _krylov(self, a, b, x0, atol):
         count = [0]
 
         def callback(_):
@@ -136,16 +139,19 @@ class LinearSolver:
 
         x0 = None if x0 is None else np.asarray(x0, dtype=float)
         if self.method == "cg-rs":
-            x, _ = spla.cg(a, b, x0=x0, rtol=self.rtol, atol=0.0, maxiter=self.maxiter,
+            x, _ = spla.cg(a, b, x0=x0, rtol=self.rtol, atol=atol, maxiter=self.maxiter,
                            M=self._preconditioner, callback=callback)
         else:
-            x, _ = spla.gmres(a, b, x0=x0, rtol=self.rtol, atol=0.0, restart=30, maxiter=max(1, self.maxiter // 30),
+            x, _ = spla.gmres(a, b, x0=x0, rtol=self.rtol, atol=atol, restart=30, maxiter=max(1, self.maxiter // 30),
                               M=self._preconditioner, callback=callback, callback_type="pr_norm")
         return x, count[0]
 
     # ------------------------------------------------------------------ solve
-    def solve(self, a: sp.csr_matrix, b: np.ndarray, x0=None, *, blocks=None, where="") -> tuple:
-        """Solve A x = b; ``blocks``: (N, m, m) local blocks for ``gmres-bj``. Returns (x, info)."""
+    def solve(self, a: sp.csr_matrix, b: np.ndarray, x0=None, *, blocks=None, where="", atol=0.0) -> tuple:
+        """Solve A x = b to |b - A x| <= max(rtol |b|, ``atol``); ``blocks``: (N, m, m) local blocks
+        for ``gmres-bj``. ``atol`` (in the units of b) is what the sweep that asks needs: a sweep
+        judges its residuals against numerics.sweep_tolerance, so a linear solve far more exact
+        than that only costs iterations (an inexact-Newton forcing term). Returns (x, info)."""
         start = time.perf_counter()
         info = SolveInfo()
         if self.singular:
@@ -165,23 +171,25 @@ class LinearSolver:
                 self._reference = a.copy()
                 self.builds += 1
                 info.rebuilt = True
-            x, info.iterations = self._krylov(a, b, x0)
+            x, info.iterations = self._krylov(a, b, x0, atol)
         if self.singular:
             x = x - x.mean()
         info.residual = float(np.linalg.norm(b - a @ x) / norm_b)
         info.seconds = time.perf_counter() - start
         self.solves += 1
         self.total_iterations += info.iterations
-        if (not np.all(np.isfinite(x)) or info.residual > max(1e3 * self.rtol, 1e-6)) and a.shape[0] <= DIRECT_LIMIT:
+        # accepted: within 1000 x the tolerance asked for (relative, at most 1e-6, or absolute)
+        accept = max(1e3 * self.rtol, 1e-6, 10.0 * atol / norm_b)
+        if (not np.all(np.isfinite(x)) or info.residual > accept) and a.shape[0] <= DIRECT_LIMIT:
             # a Krylov method can stagnate at a tolerance near round-off (its basis then built from
             # noise): fall back to a sparse LU for this one solve, and count it
             x = _direct(a, b, self.singular)
             info.residual = float(np.linalg.norm(b - a @ x) / norm_b)
             self.fallbacks += 1
-        if not np.all(np.isfinite(x)) or info.residual > max(1e3 * self.rtol, 1e-6):
+        if not np.all(np.isfinite(x)) or info.residual > accept:
             raise RunError(f"the {self.name} equation did not converge{where}: relative residual "
                            f"{info.residual:.3g} after {info.iterations} {self.method} iterations")
         return x, info
 
 
-__all__ = ["LinearSolver", "SolveInfo", "METHODS"]
+__all__ = ["LinearSolver", "SolveInfo", "METHODS", "FORCING", "small_inverse"]
