@@ -229,3 +229,51 @@ def test_direct_pressure_solve_equals_cg():
     np.testing.assert_allclose(x_lu, x_cg, atol=1e-8 * np.max(np.abs(x_cg)))
     assert abs(np.mean(x_lu)) < 1e-12 * np.max(np.abs(x_lu))
     assert math.isclose(np.linalg.norm(a @ x_lu - (b - b.mean())), 0.0, abs_tol=1e-9 * np.linalg.norm(b))
+
+
+@pytest.mark.parametrize("key, value", [
+    ("numerics.vanishing", "Drag"), ("numerics.vanishing", ""), ("numerics.vanishing", "1"),
+    ("numerics.residual_fraction", "0"), ("numerics.residual_fraction", "-1e-6"),
+    ("numerics.residual_fraction", "nan"), ("numerics.residual_fraction", "inf"),
+    ("numerics.residual_fraction", "0.5"), ("numerics.residual_fraction", "abc"),
+    ("numerics.dt_control", "mfix"), ("numerics.dt_control", ""),
+])
+def test_bad_step_and_vanishing_settings_name_the_parameter(key, value):
+    with pytest.raises(cf.InputError) as info:
+        cf.apply_settings(cf.Scene(), {key: value})
+    assert key in str(info.value)
+
+
+def test_the_neighbour_rule_is_refused_on_fipy_terms():
+    with pytest.raises(cf.InputError, match="numerics.vanishing"):
+        cf.apply_settings(cf.Scene(), {"numerics.vanishing": "neighbour", "numerics.assembly": "fipy"})
+
+
+def test_bad_vanishing_from_the_command_line_is_one_line_and_exit_2():
+    import os
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.run([sys.executable, "-m", "cohfipy", "run", os.path.join(root, "models", "riser.py"),
+                           "--scene", "1d", "--set", "numerics.vanishing=maybe"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "numerics.vanishing" in lines[0] and "drag, neighbour, none" in lines[0]
+
+
+def test_a_non_finite_value_names_the_variable_the_phase_and_the_cell():
+    step, grid, phys = stepper()
+    st = FieldState.uniform(grid, n_1=0.01 / phys.v_1, theta=1e-5, dt=1e-4)
+    ctx = context.build(phys, st, st, 1e-4, step.G, 0.01)
+    st.u[1][0][5] = np.nan
+    with pytest.raises(coupling.NotConverged) as info:
+        step._check_finite(st, ctx, 3)
+    why = info.value.why
+    y = 1e3 * (5 + 0.5) * grid.spacing[0]
+    assert "u_2 component 1" in why and "cell 5" in why and f"y = {y:.3g} mm" in why and "sweep 3" in why
+    ctx.state.theta[7] = -1.0   # the local closures at a cell whose theta is wrong say so
+    st.u[1][0][5] = 0.0
+    st.theta[7] = np.nan
+    with pytest.raises(coupling.NotConverged, match="theta is not finite .* cell 7"):
+        step._check_finite(st, ctx, 1)

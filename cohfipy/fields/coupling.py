@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import RunError
 from . import context, energy, gas, momentum, population
 from .solvers import LinearSolver
-from .state import FieldState
+from .state import VELOCITY_NAMES, FieldState
 
 TARGET_SWEEPS = 6    # dt_control "target": a step converging in about this many sweeps keeps its time step
 COST_WINDOW = 5      # dt_control "cost": steps over which the sweeps per simulated second are measured
@@ -122,12 +122,26 @@ class Stepper:
         stats.residuals = residuals
         stats.clipped["n"] = stats.clipped.get("n", 0) + clip_n
         stats.clipped["theta"] = stats.clipped.get("theta", 0) + clip_t
-        for name, value in (("n_1", it.n_1), ("n_2", it.n_2), ("theta", it.theta), ("p", it.p)):
-            if not np.all(np.isfinite(value)):
-                raise NotConverged(f"{name} is not finite after sweep {stats.sweeps + 1}")
-        if not all(np.all(np.isfinite(c)) for uk in it.u for c in uk):
-            raise NotConverged(f"a velocity is not finite after sweep {stats.sweeps + 1}")
+        self._check_finite(it, ctx, stats.sweeps + 1)
         return max(residuals.values())
+
+    def _check_finite(self, it: FieldState, ctx, sweep: int):
+        """NotConverged naming the first non-finite unknown: the variable (and phase), the cell and
+        where it is, and what the local closures say there (Physics.diagnose)."""
+        g = self.grid
+        fields = [("n_1", it.n_1), ("n_2", it.n_2), ("theta", it.theta), ("p", it.p)]
+        fields += [(f"{VELOCITY_NAMES[k]} component {g.axes[c]}", it.u[k][c]) for k in range(3) for c in range(g.dim)]
+        for name, value in fields:
+            bad = np.flatnonzero(~np.isfinite(value))
+            if bad.size:
+                i = int(bad[0])
+                where = ", ".join(f"{'xyz'[a]} = {1e3 * x:.3g} mm" for a, x in zip(g.axes, g.centers[:, i]))
+                state = (ctx.state.n_1[i], ctx.state.n_2[i], [u[i] for u in ctx.state.u[0]],
+                         [u[i] for u in ctx.state.u[1]], [u[i] for u in ctx.state.u[2]],
+                         max(ctx.state.theta[i], self.physics.theta_floor))
+                why = self.physics.diagnose(*state, self.G)
+                raise NotConverged(f"{name} is not finite after sweep {sweep} in cell {i} ({where}; {bad.size} "
+                                   f"cells)" + (f": {why}" if why else ", though every closure and source there is"))
 
     def _sweep_fipy(self, ctx, it, stats):
         """The same sweep with every balance declared as FiPy terms, rebuilt and solved by FiPy."""

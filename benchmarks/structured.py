@@ -1,0 +1,265 @@
+"""The paper's structured field runs as a user runs them: 2-s seeded columns and planes, as processes.
+
+    python benchmarks/structured.py [--only NAME ...] [--kind 1d|2d|3d] [--end-time T] [--list]
+
+Every case is ``cohfipy run models/riser.py --scene KIND --set perturbation=1e-4 --set ...`` run as
+a process (start-up included) with its peak memory. From the JSON and series it writes, this
+records the means and standard deviations over the averaging window (the second half of the run:
+1-2 s for the paper's 2 s) of f_agg, J_s, theta, both slips, phi_max and the phi non-uniformity,
+the two halves of that window (the time averages have converged when they agree within their
+std), the steps, the time step (min / median / max and what set it), the wall time and the memory.
+Results go to benchmarks/results/structured.json (merged: a run of some cases keeps the others),
+figures to benchmarks/results/structured_*.png (histories, time steps, end snapshots of phi and
+f_agg), and the table to docs/structured.md, all redrawn from the JSON.
+
+The numerics study (the 1-D phi = 0.04 column on 56 / 112 / 224 cells and with dt_max halved, the
+2-D plane on 13 x 56 and 25 x 112) is the raw data of the speed-accuracy chart.
+"""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, HERE)
+from _common import machine, parse, parser  # noqa: E402
+
+RISER = os.path.join(ROOT, "models", "riser.py")
+NON_COHESIVE = ["closures.cohesion=non_cohesive", "options.mfix_gas_terms=true"]
+QUANTITIES = ("agglomerate_fraction", "entrainment_rate", "theta", "slip_singlet", "slip_doublet", "phi_max",
+              "phi_std")
+
+
+def _cases():
+    cases = {}
+    for phi in (0.00225, 0.01, 0.04):
+        cases[f"1d_phi{phi}"] = ("1d", [f"solids_fraction={phi}"])
+        for v in (0.34, 0.59):
+            cases[f"2d_phi{phi}_va{v}"] = ("2d", [f"solids_fraction={phi}", f"cohesion.v_a_crit={v * 1e-2}"])
+    for phi in (0.01, 0.04):
+        for kind in ("1d", "2d"):
+            cases[f"{kind}_noncohesive_phi{phi}"] = (kind, [f"solids_fraction={phi}", *NON_COHESIVE])
+    # the numerics study (speed-accuracy raw data)
+    cases["1d_phi0.04_56cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,56,1"])
+    cases["1d_phi0.04_224cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,224,1"])
+    cases["1d_phi0.04_dtmax1.25e-4"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=1.25e-4"])
+    cases["2d_phi0.04_13x56"] = ("2d", ["solids_fraction=0.04", "box.cells=13,56,1"])
+    # the step controller's rules and the vanishing-phase treatments, like for like
+    cases["1d_phi0.04_dtcontrol_target"] = ("1d", ["solids_fraction=0.04", "numerics.dt_control=target"])
+    for rule in ("neighbour", "none"):
+        cases[f"2d_phi0.01_va0.34_{rule}"] = ("2d", ["solids_fraction=0.01", "cohesion.v_a_crit=0.0034",
+                                                     f"numerics.vanishing={rule}"])
+    for phi in (0.01, 0.04):
+        cases[f"3d_phi{phi}"] = ("3d", [f"solids_fraction={phi}"])
+    return cases
+
+
+CASES = _cases()
+
+# run the CLI in a fresh interpreter and report its own peak memory
+WRAPPER = """
+import json, resource, sys
+from cohfipy.cli import main
+code = main(sys.argv[2:])
+json.dump({"code": code, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}, open(sys.argv[1], "w"))
+"""
+
+
+def run_case(name, end_time, keep=None):
+    """Run one case; ``keep``: a folder to keep its frames and checkpoints in (DIR/NAME; a later
+    run can restart from them), else they go with a temporary folder."""
+    kind, sets = CASES[name]
+    with tempfile.TemporaryDirectory() as tmp:
+        result, info = os.path.join(tmp, "result.json"), os.path.join(tmp, "info.json")
+        frames = os.path.join(keep, name) if keep else os.path.join(tmp, "frames")
+        argv = ["run", RISER, "--scene", kind, "--set", "perturbation=1e-4", "--set", f"end_time={end_time}",
+                "--set", "numerics.frames=4", "--json", result, "--series", "--no-progress", "--out", frames]
+        for s in sets:
+            argv += ["--set", s]
+        start = time.perf_counter()
+        proc = subprocess.run([sys.executable, "-c", WRAPPER, info, *argv], capture_output=True, text=True)
+        wall = time.perf_counter() - start
+        if not os.path.exists(info) or json.load(open(info))["code"] != 0:
+            return dict(kind=kind, sets=sets, end_time=end_time, failed=proc.stderr.strip().splitlines()[-1:],
+                        wall_time=wall)
+        meta, res = json.load(open(info)), json.load(open(result))
+        return summarise(name, kind, sets, end_time, res, wall, meta["maxrss_kb"] / 1024.0, frames)
+
+
+def summarise(name, kind, sets, end_time, res, wall, peak_mb, frames):
+    s = {k: np.asarray(v, dtype=float) for k, v in res["series"].items()}
+    t = s["time"]
+    window = t >= 0.5 * end_time
+    mid = 0.75 * end_time
+    halves = (window & (t < mid), t >= mid)
+    stats = {}
+    for q in QUANTITIES:
+        x = s[q]
+        stats[q] = dict(mean=float(np.mean(x[window])), std=float(np.std(x[window])),
+                        halves=[float(np.mean(x[h])) for h in halves])
+    dt = np.diff(t)
+    snapshot = _snapshot(frames, res["cells"])
+    return dict(kind=kind, sets=sets, end_time=end_time, cells=res["cells"], steps=res["steps"], wall_time=wall,
+                solver_time=res["wall_time"], peak_memory_mb=peak_mb, stats=stats, time_step=res["time_step"],
+                series=dict(time=t[::10].tolist(), dt=np.r_[dt, dt[-1:]][::10].tolist(),
+                            **{q: s[q][::10].tolist() for q in QUANTITIES}),
+                snapshot=snapshot, steady=res["steady"], notes=res.get("notes", []))
+
+
+def _snapshot(frames, cells):
+    """phi and f_agg at the end from the run's final checkpoint: the column of 1-D, the plane of
+    2-D, the mid-plane z = L/2 of 3-D (cells numbered x fastest, then y, then z)."""
+    path = os.path.join(frames, "riser_checkpoint.npz")
+    if not os.path.exists(path):
+        return None
+    data = np.load(path, allow_pickle=False)
+    v_1 = np.pi / 6.0 * 64e-6 ** 3                      # the riser's singlet volume [m^3]
+    n_1, n_2 = data["state.n_1"], data["state.n_2"]
+    phi = (n_1 + 2 * n_2) * v_1
+    f_agg = 2 * n_2 / np.maximum(n_1 + 2 * n_2, 1e-300)
+    if len(cells) == 3:
+        plane = cells[0] * cells[1]
+        middle = slice(cells[2] // 2 * plane, (cells[2] // 2 + 1) * plane)
+        phi, f_agg = phi[middle], f_agg[middle]
+    return dict(phi=phi.tolist(), f_agg=f_agg.tolist())
+
+
+# ---------------------------------------------------------------------------- figures and table
+
+def draw(results, out_dir):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    done = {k: v for k, v in results.items() if "stats" in v}
+    if not done:
+        return []
+    paths = []
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
+    for name, r in done.items():
+        t = np.asarray(r["series"]["time"])
+        for ax, q in zip(axes.flat, ("agglomerate_fraction", "entrainment_rate", "theta", "phi_std")):
+            ax.plot(t, r["series"][q], lw=0.8, label=name)
+            ax.set_ylabel(q)
+    axes[1, 0].set_yscale("log")
+    for ax in axes[1]:
+        ax.set_xlabel("t [s]")
+    axes[0, 0].legend(fontsize=6)
+    fig.tight_layout()
+    paths.append(_save(fig, out_dir, "structured_histories.png"))
+    fig, ax = plt.subplots(figsize=(8, 4))
+    for name, r in done.items():
+        ax.semilogy(r["series"]["time"], r["series"]["dt"], lw=0.8, label=name)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("time step [s]")
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    paths.append(_save(fig, out_dir, "structured_dt.png"))
+    snaps = {k: v for k, v in done.items() if v.get("snapshot") and v["kind"] != "1d"}
+    if snaps:
+        fig, axes = plt.subplots(2, len(snaps), figsize=(2.2 * len(snaps) + 1, 7), squeeze=False)
+        for j, (name, r) in enumerate(snaps.items()):
+            nx, ny = r["cells"][0], r["cells"][1]
+            for i, key in enumerate(("phi", "f_agg")):
+                field = np.asarray(r["snapshot"][key]).reshape(ny, nx)
+                im = axes[i, j].imshow(field, origin="lower", aspect="auto", cmap="viridis")
+                axes[i, j].set_title(f"{name}\n{key} at t = {r['end_time']:g} s", fontsize=7)
+                fig.colorbar(im, ax=axes[i, j])
+        fig.tight_layout()
+        paths.append(_save(fig, out_dir, "structured_snapshots.png"))
+    return paths
+
+
+def _save(fig, out_dir, name):
+    import matplotlib.pyplot as plt
+
+    path = os.path.join(out_dir, name)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def table(results) -> str:
+    rows = ["| case | cells | t [s] | f_agg | J_s [kg m⁻² s⁻¹] | θ [m² s⁻²] | slip₁ [m/s] | slip₂ [m/s] | φ_max | φ std/mean "
+            "| halves agree | steps | Δt median [s] | wall | peak MB |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for name, r in results.items():
+        if "stats" not in r:
+            rows.append(f"| {name} | | {r['end_time']:g} | failed: {' '.join(r['failed'])} | | | | | | | | | | "
+                        f"{r['wall_time']:.0f} s | |")
+            continue
+        st = r["stats"]
+        cell = lambda q, f: f"{st[q]['mean']:{f}} ± {st[q]['std']:.2g}"   # noqa: E731
+        agree = all(abs(st[q]["halves"][0] - st[q]["halves"][1]) <= max(st[q]["std"], 1e-12 * abs(st[q]["mean"]))
+                    for q in ("agglomerate_fraction", "entrainment_rate", "theta"))
+        rows.append(f"| {name} | {'×'.join(map(str, r['cells']))} | {r['end_time']:g} | {cell('agglomerate_fraction', '.4f')} "
+                    f"| {cell('entrainment_rate', '.3g')} | {cell('theta', '.3g')} | {cell('slip_singlet', '.4f')} "
+                    f"| {cell('slip_doublet', '.4f')} | {st['phi_max']['mean']:.3f} | {st['phi_std']['mean']:.3g} "
+                    f"| {'yes' if agree else 'no'} | {r['steps']} | {r['time_step']['dt_median']:.2e} "
+                    f"| {_minutes(r['wall_time'])} | {r['peak_memory_mb']:.0f} |")
+    return "\n".join(rows)
+
+
+def _minutes(seconds):
+    return f"{seconds:.0f} s" if seconds < 120 else f"{seconds / 60:.1f} min"
+
+
+def write_doc(results, path):
+    text = ["# Structured field runs (benchmarks/structured.py)", "",
+            "Generated by `python benchmarks/structured.py` from `benchmarks/results/structured.json`; do not edit by",
+            "hand. Each case is `cohfipy run models/riser.py --scene KIND --set perturbation=1e-4` with the",
+            "settings in its name, run as a process on this 2-core machine. Values are means ± std over the second",
+            "half of the run (1–2 s for 2-s runs); 'halves agree' when the means of its two halves differ by less",
+            "than the std for f_agg, J_s and θ. Wall time and peak memory are the process's.", "",
+            table(results), "",
+            "![histories](../benchmarks/results/structured_histories.png)",
+            "![time steps](../benchmarks/results/structured_dt.png)",
+            "![snapshots](../benchmarks/results/structured_snapshots.png)", ""]
+    with open(path, "w") as f:
+        f.write("\n".join(text))
+
+
+def main(argv=None):
+    ap = parser(__doc__)
+    ap.add_argument("--only", nargs="*", default=None, help="case names (see --list)")
+    ap.add_argument("--kind", choices=("1d", "2d", "3d"), default=None)
+    ap.add_argument("--end-time", type=float, default=2.0)
+    ap.add_argument("--list", action="store_true")
+    ap.add_argument("--redraw", action="store_true", help="only redraw figures and the table from the JSON")
+    ap.add_argument("--keep", default=None, help="keep each case's frames and checkpoints in KEEP/NAME")
+    args = parse(ap, argv)
+    if args.list:
+        print("\n".join(f"{n}: {k} {' '.join(s)}" for n, (k, s) in CASES.items()))
+        return 0
+    path = os.path.join(args.out, "structured.json")
+    data = json.load(open(path)) if os.path.exists(path) else {"machine": machine(), "cases": {}}
+    if not args.redraw:
+        names = args.only or [n for n, (k, _) in CASES.items() if args.kind in (None, k) and k != "3d"]
+        for name in names:
+            if name not in CASES:
+                raise SystemExit(f"unknown case {name!r}; --list shows them")
+            print(f"{name} ...", flush=True)
+            r = run_case(name, args.end_time, args.keep)
+            # re-read before writing: another run of this benchmark may have added cases meanwhile
+            data = json.load(open(path)) if os.path.exists(path) else {"cases": {}}
+            data["cases"][name], data["machine"] = r, machine()
+            with open(path + ".tmp", "w") as f:
+                json.dump(data, f, indent=1)
+            os.replace(path + ".tmp", path)
+            print(f"  {r.get('failed') or ''} {r['wall_time']:.0f} s", flush=True)
+    ordered = {n: data["cases"][n] for n in CASES if n in data["cases"]}
+    draw(ordered, args.out)
+    write_doc(ordered, os.path.join(ROOT, "docs", "structured.md"))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
