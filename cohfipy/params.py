@@ -261,7 +261,7 @@ class Options:
 
 
 HOMOGENEOUS_METHODS = ("auto", "BDF", "Radau", "LSODA")
-SOLVER_METHODS = ("cg-rs", "gmres-sa", "gmres-bj", "direct")   # cohfipy.fields.solvers
+SOLVER_METHODS = ("auto", "banded", "cg-rs", "gmres-sa", "gmres-bj", "direct")   # cohfipy.fields.solvers
 
 
 @dataclass(frozen=True)
@@ -299,8 +299,11 @@ class Numerics:
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]
     sweep_tolerance: float = 1e-6  #: every relative residual below this ends a step's sweeps [-]
     linear_rtol: float = 1e-10     #: relative tolerance of the Krylov solves [-]
-    pressure_solver: str = "cg-rs"         #: periodic pressure Poisson: CG + Ruge-Stueben AMG
-    transport_solver: str = "gmres-bj"     #: coupled phases/species/energy: GMRES + block Jacobi
+    #: periodic pressure Poisson; "auto": a banded LU where the matrix reorders to a narrow band
+    #: (1-D columns), else CG + Ruge-Stueben AMG (fields.solvers)
+    pressure_solver: str = "auto"
+    #: coupled phases/species/energy; "auto": banded LU as above, else GMRES + block Jacobi
+    transport_solver: str = "auto"
     #: p += relaxation p' [-]; the SIMPLEC-type coefficients of the correction need none
     pressure_relaxation: float = 1.0
     #: face values of every convection term: "upwind" (first order, bounded) or "central" (second

@@ -110,7 +110,8 @@ class Stepper:
         face = gas.face_velocities(ctx, u_star, d, it.p)
         u, face, p, res_cont, _ = gas.correct(ctx, u_star, face, d, self.solvers["pressure"],
                                               relaxation=num.pressure_relaxation, tolerance=num.sweep_tolerance)
-        change_u = max(_change(u[k][c], it.u[k][c], scale=_speed(u)) for k in range(3) for c in range(g.dim))
+        speed = _speed(u)
+        change_u = max(_change(u[k][c], it.u[k][c], scale=speed) for k in range(3) for c in range(g.dim))
         it.u, it.flux, it.p = u, face, p
         theta, clip_t, res_e, _ = energy.solve(ctx, face, self.solvers["energy"],
                                                stress_work=self.options.stress_work)

@@ -31,10 +31,16 @@ class Pattern:
         counts = np.bincount((uniq // n).astype(np.int64), minlength=n)
         self.indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
         self.n, self.nnz = n, uniq.size
+        # every matrix of this pattern shares these (read-only: nothing can rewrite the pattern in
+        # place), so a solver can tell a matrix of a pattern it knows by identity
+        self.indices.flags.writeable = False
+        self.indptr.flags.writeable = False
 
     def matrix(self, values) -> sp.csr_matrix:
         data = np.bincount(self.inverse, weights=values, minlength=self.nnz)
-        return sp.csr_matrix((data, self.indices.copy(), self.indptr.copy()), shape=(self.n, self.n))
+        m = sp.csr_matrix((data, self.indices, self.indptr), shape=(self.n, self.n), copy=False)
+        m.has_canonical_format = True    # np.unique sorted them, without duplicates
+        return m
 
 
 class Stencil:
