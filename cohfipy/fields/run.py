@@ -14,6 +14,7 @@ import os
 import time
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .. import report as reporting
 from ..errors import InputError, RunError
@@ -137,6 +138,11 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
     totals = dict(sweeps=0, retries=0, clipped_n=0, clipped_theta=0)
     steps = StepLog()
     last_good = state
+    # one BLAS thread: the vectors here (1e2-1e5 entries) are too short for threads to pay, and on
+    # a machine whose cores are busy (two runs side by side on 2 cores) OpenBLAS's threads made a
+    # 2-D step 1.6x slower (measured here: 585 -> 366 ms a step; a 14 000-entry norm 0.24-2.5 ms
+    # with two threads, 0.01-0.07 ms with one)
+    blas = threadpool_limits(limits=1, user_api="blas")
     try:
         while state.t < scene.end_time * (1 - 1e-12):
             planned = state.dt
@@ -179,6 +185,7 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
             _checkpoint(writer, last_good, scene, kind, grid, series)
         raise
     finally:
+        blas.unregister()
         if bar is not None:
             bar.close()
     if writer is not None:
