@@ -81,11 +81,20 @@ def cmd_run(args) -> int:
     resolved = resolve(scene, args.scene)
     kind = resolved[0]
     field = kind in FIELD_KINDS
-    if resolved[2] is not None and field and not quiet:
-        print(f"cohfipy: --scene auto runs the {kind} scene: {resolved[2].reason} "
-              f"(--scene homogeneous answers the uniform state in a second)", flush=True)
+    if field:
+        from .fields.checks import duration, estimate
+        from .fields.grid import Grid
+
+        seconds, steps = estimate(resolved[1], kind)
+        cells = " x ".join(map(str, Grid.of(resolved[1].box, kind).cells))
+        why = (f"--scene auto runs the {kind} scene: {resolved[2].reason}; " if resolved[2] is not None
+               else f"the {kind} scene: ")
+        # stderr, so that --json - keeps standard output for the JSON
+        print(f"cohfipy: {why}about {duration(seconds)} here ({cells} cells, ~{steps} steps)"
+              + ("; --scene homogeneous answers the uniform state in a second" if resolved[2] is not None else ""),
+              file=sys.stderr, flush=True)
     result = run_scene(scene, args.scene, out=out if field else None, restart=args.restart,
-                       progress=field and not args.no_progress and not quiet, resolved=resolved)
+                       progress=field and not args.no_progress, resolved=resolved)
     if not quiet:
         print(format_report(result.report), flush=True)
     document = result.to_dict(series=args.series)

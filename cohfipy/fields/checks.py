@@ -41,6 +41,36 @@ def check(scene, kind: str, *, warn=True) -> Grid:
     return grid
 
 
+#: per-step wall time [s] of a structured run on this kind of machine (2 cores), per scene kind:
+#: (cells, seconds a step) measured by benchmarks/structured.py (median over 2-s seeded runs),
+#: scaled to other grids as cells^1.15 (benchmarks/fields.py)
+STEP_COST = {"1d": (112, 0.02), "2d": (2800, 0.25), "3d": (70000, 8.0)}
+#: a typical gas speed in the solved (zero-momentum) frame [m s^-1]: the riser's 0.2-0.35 m/s sets
+#: the CFL step of the structured runs
+TYPICAL_SPEED = 0.3
+
+
+def estimate(scene, kind: str) -> tuple:
+    """(seconds, steps) a field run of ``scene`` on ``kind`` will take here, roughly: the steps from
+    the smaller of numerics.dt_max and the CFL step at TYPICAL_SPEED, the cost of a step from
+    STEP_COST. An estimate for a user deciding whether to wait, within a factor of ~2."""
+    grid = Grid.of(scene.box, kind)
+    num = scene.numerics
+    dt = min(num.dt_max, num.cfl * min(grid.spacing) / TYPICAL_SPEED)
+    steps = scene.end_time / dt
+    cells, seconds = STEP_COST[kind]
+    return steps * seconds * (grid.n / cells) ** 1.15, int(steps)
+
+
+def duration(seconds: float) -> str:
+    """'40 s', '12 min', '3.5 h'."""
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 90 * 60:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
 def outside_safe_region(num) -> list[str]:
     """One line for each way the numerics ``num`` leave the measured safe region (empty inside)."""
     out = []
@@ -57,4 +87,4 @@ def outside_safe_region(num) -> list[str]:
     return out
 
 
-__all__ = ["SAFE_CONVECTION", "SAFE_DT", "check", "outside_safe_region"]
+__all__ = ["SAFE_CONVECTION", "SAFE_DT", "STEP_COST", "check", "duration", "estimate", "outside_safe_region"]
