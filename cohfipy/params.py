@@ -200,7 +200,9 @@ class Box:
     """The fully periodic 'unbounded riser' box (seed Table 3); y is vertical."""
 
     size: tuple = (0.3234375e-2, 1.4375e-2, 0.3234375e-2)   #: (W, H, L) [m]
-    cells: tuple = (25, 112, 25)                            #: cells along (x, y, z) [-]
+    #: cells along (x, y, z) [-]; one number is NY (a 1-D column: 1, NY, 1), two are NX, NY (a
+    #: 2-D plane: NX, NY, 1)
+    cells: tuple = (25, 112, 25)
 
     def __post_init__(self):
         for name in ("size", "cells"):
@@ -208,11 +210,18 @@ class Box:
             if not isinstance(value, (tuple, list)):
                 raise InputError(f"box.{name}", value, "must be three values, e.g. 25,112,25")
             object.__setattr__(self, name, tuple(value))
+        given = self.cells
+        if len(given) == 1:
+            object.__setattr__(self, "cells", (1, given[0], 1))
+        elif len(given) == 2:
+            object.__setattr__(self, "cells", (given[0], given[1], 1))
         if len(self.size) != 3 or any(not _is_number(s) or not 0 < s <= 1e3 for s in self.size):
             raise InputError("box.size", self.size, "must be three lengths in (0, 1000] m")
         if len(self.cells) != 3 or any(not isinstance(c, numbers.Integral) or isinstance(c, bool)
                                        or not 1 <= c <= 10**6 for c in self.cells):
-            raise InputError("box.cells", self.cells, "must be three integers in [1, 1000000]")
+            raise InputError("box.cells", given if len(given) < 3 else self.cells,
+                             "must be integers in [1, 1000000]: NY (1-D), NX,NY (2-D) "
+                                                      "or NX,NY,NZ")
         object.__setattr__(self, "size", tuple(float(s) for s in self.size))
         object.__setattr__(self, "cells", tuple(int(c) for c in self.cells))
 
@@ -483,10 +492,18 @@ def _coerce(param: str, raw: Any, current: Any, annotation: str = ""):
         except ValueError:
             return raw
     if isinstance(current, tuple):
-        try:
-            parts = [type(current[0])(p) for p in raw.strip("()").split(",")]
-        except ValueError:
-            raise InputError(param, raw, "must be comma-separated numbers") from None
+        parts = []
+        for part in raw.strip("()").split(","):
+            try:
+                value = float(part)
+            except ValueError:
+                raise InputError(param, raw, f"must be comma-separated numbers ({part.strip()!r} is not "
+                                             "a number)") from None
+            # a whole number for an integer tuple (1e3 is 1000); anything else is left for the
+            # parameter's own check, which names its range
+            if isinstance(current[0], int) and value.is_integer() and abs(value) < 2**62:
+                value = int(value)
+            parts.append(value)
         return tuple(parts)
     return raw
 
