@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import os
 import sys
+import warnings
 
 from .cli_common import Parser, attach_negative_numbers, guarded, load
 from .errors import EXIT_BAD_INPUT, EXIT_OK, InputError
@@ -93,6 +94,15 @@ def cmd_run(args) -> int:
         print(f"cohfipy: {why}about {duration(seconds)} here ({cells} cells, ~{steps} steps)"
               + ("; --scene homogeneous answers the uniform state in a second" if resolved[2] is not None else ""),
               file=sys.stderr, flush=True)
+    else:
+        from .params import ignored_by_homogeneous, parse_settings
+
+        ignored = ignored_by_homogeneous([k for k, _ in parse_settings(args.set or [])], auto=args.scene == "auto")
+        if ignored:
+            warnings.warn(f"{', '.join(ignored)}: only the field scenes read "
+                          f"{'this' if len(ignored) == 1 else 'these'}; the homogeneous scene "
+                          + ("that --scene auto chose " if args.scene == "auto" else "") + "ignores "
+                          + ("it" if len(ignored) == 1 else "them"), stacklevel=1)
     result = run_scene(scene, args.scene, out=out if field else None, restart=args.restart,
                        progress=field and not args.no_progress, resolved=resolved)
     if not quiet:

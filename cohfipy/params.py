@@ -273,6 +273,23 @@ HOMOGENEOUS_METHODS = ("auto", "BDF", "Radau", "LSODA")
 SOLVER_METHODS = ("auto", "banded", "cg-rs", "gmres-sa", "gmres-bj", "direct")   # cohfipy.fields.solvers
 
 
+#: the numerics.* settings only a field scene reads (the homogeneous scene ignores them)
+FIELD_NUMERICS = ("dt_initial", "dt_max", "dt_min", "cfl", "dt_control", "residual_fraction", "vanishing", "sweeps",
+                  "sweep_tolerance", "linear_rtol", "pressure_solver", "transport_solver", "pressure_relaxation",
+                  "convection", "assembly", "frames", "checkpoint_every")
+
+
+def ignored_by_homogeneous(keys, *, auto: bool) -> list:
+    """Of the dotted setting ``keys``, those a homogeneous run ignores: the field numerics and
+    ``perturbation``, and ``box.*`` too unless ``auto`` decided (its stability analysis is on the box)."""
+    out = []
+    for key in keys:
+        group, _, name = key.partition(".")
+        if key == "perturbation" or (group == "numerics" and name in FIELD_NUMERICS) or (group == "box" and not auto):
+            out.append(key)
+    return out
+
+
 @dataclass(frozen=True)
 class Numerics:
     """Integrator settings of the homogeneous scene."""

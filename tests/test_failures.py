@@ -49,7 +49,7 @@ BAD_SETS = [   # (--set ..., what the one line must name)
     ("end_time=1e300", "end_time"), ("cohesion.v_a_crit=-0.001", "v_a_crit"), ("cohesion.v_a_crit=1e9", "v_a_crit"),
     ("cohesion.hamaker=-1e-19", "hamaker"), ("cohesion.v_b_ratio=0", "v_b_ratio"), ("cohesion.d_min=1", "d_min"),
     ("cohesion.roughness=3", "cohesion.roughness"), ("cohesion.roughness.rms_small=0", "rms_small"),
-    ("box.cells=1,2", "box.cells"), ("box.cells=0,1,1", "box.cells"), ("box.size=1,1,-1", "box.size"),
+    ("box.cells=1,2,3,4", "box.cells"), ("box.cells=0,1,1", "box.cells"), ("box.size=1,1,-1", "box.size"),
     ("box.cells=a,b,c", "box.cells"), ("options.energy_exchange=lots", "options.energy_exchange"),
     ("options.collision_rates=twice", "collision_rates"), ("options.transfer_heating=some", "transfer_heating"),
     ("options.mfix_gas_terms=maybe", "mfix_gas_terms"), ("options.steady_tolerance=2", "steady_tolerance"),

@@ -37,3 +37,21 @@ def test_a_field_run_says_what_it_runs_and_how_long_on_stderr_even_with_json_to_
     first = proc.stderr.splitlines()[0]
     assert first.startswith("cohfipy: the 1d scene: about ") and "16 cells" in first and "steps" in first
     assert "t = " in proc.stderr                                # the progress bar, on stderr
+
+
+def test_field_only_settings_on_a_homogeneous_run_are_one_warning_line():
+    proc = subprocess.run([sys.executable, "-m", "cohfipy", "run", RISER, "--scene", "homogeneous", "--set",
+                           "box.cells=56", "--set", "perturbation=1e-4", "--set", "numerics.rtol=1e-5", "--json", "-"],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "box.cells, perturbation" in lines[0] and "ignores them" in lines[0]
+    assert "numerics.rtol" not in lines[0]                       # the homogeneous scene's own setting
+
+
+def test_box_settings_are_not_ignored_by_auto_whose_analysis_is_on_the_box():
+    from cohfipy.params import ignored_by_homogeneous
+
+    keys = ["box.cells", "perturbation", "numerics.dt_max", "numerics.auto_efolds", "solids_fraction"]
+    assert ignored_by_homogeneous(keys, auto=True) == ["perturbation", "numerics.dt_max"]
+    assert ignored_by_homogeneous(keys, auto=False) == ["box.cells", "perturbation", "numerics.dt_max"]
