@@ -60,7 +60,9 @@ def test_a_phase_five_decades_down_keeps_physical_velocities(vanishing):
     with the drag treatment (an exchange pair) the mixture momentum too."""
     # non-cohesive: nothing aggregates, so the doublets stay as scarce as they start (cohesive
     # singlets would refill the gap with doublets within milliseconds)
-    scene = column_scene(**{"numerics.vanishing": vanishing, "closures.cohesion": "non_cohesive"})
+    # 35 ms: past t ~ 0.03 s, when a face-averaged share of the solids stress (before
+    # momentum.solids_face_shares) drove a doublet at 1e-8 to 2.3 m/s against the gas here
+    scene = column_scene(**{"numerics.vanishing": vanishing, "closures.cohesion": "non_cohesive", "end_time": 0.035})
     start, phys = vanishing_column(scene)
     bound = stokes_terminal_slip(phys.d_2, scene)
     worst = []
@@ -277,3 +279,23 @@ def test_a_non_finite_value_names_the_variable_the_phase_and_the_cell():
     st.theta[7] = np.nan
     with pytest.raises(coupling.NotConverged, match="theta is not finite .* cell 7"):
         step._check_finite(st, ctx, 1)
+
+
+def test_face_shares_of_the_solids_stress_add_up_and_never_exceed_either_cell():
+    """s_1 + s_2 = 1 on every face (the whole stress passes: mixture momentum conserved), and a
+    size's face share is at most its larger cell share and, up to the normalisation, its smaller
+    one: a face next to a cell holding 1e-8 of the solids as doublets passes ~1e-8 of the stress
+    to them, not half the neighbour's 0.1 as a face average would."""
+    from cohfipy.fields.momentum import solids_face_shares, solids_shares
+
+    grid = Grid.of(column_scene().box, "1d")
+    phi_2 = np.where(np.arange(CELLS) % 2 == 0, 1e-3, 1e-11)   # every face a five-decade jump
+    phi_1 = np.full(CELLS, 9e-3)
+    share = solids_shares((phi_1, phi_2))
+    s_1, s_2 = solids_face_shares(grid, share)[0]
+    np.testing.assert_allclose(s_1 + s_2, 1.0, rtol=0, atol=1e-15)
+    smaller = np.minimum(share[1], share[1][grid.plus[0]])
+    assert np.all(s_2 <= 1.0001 * smaller) and np.all(s_2 > 0.99 * smaller)
+    assert np.max(s_2) < 1e-8 < 0.5 * np.max(share[1])
+    empty = solids_shares((np.zeros(CELLS), np.zeros(CELLS)))     # no solids at all: guarded, finite
+    assert np.all(np.isfinite(solids_face_shares(grid, empty)[0][0]))

@@ -123,8 +123,8 @@ def momentum(dec: Declarations, ctx, c, flux):
         coeff = dec.cell(rho[k] * (ctx.alpha[k] + floor), old=rho[k] * (ctx.alpha_old[k] + floor))
         mass = [ctx.mass_flux(k, a, flux) / g.area(a) for a in range(g.dim)]
         if k == 0:
-            share = momentum_balance.solids_shares(ctx.alpha)[0]
-            diffusion = dec.face([g.face_average(share * kin.mu_s, a) for a in range(g.dim)])
+            shares = momentum_balance.solids_face_shares(g, momentum_balance.solids_shares(ctx.alpha))
+            diffusion = dec.face(momentum_balance.singlet_viscosity(g, shares, kin.mu_s))
         elif k == 2:
             diffusion = dec.face([g.face_average(ctx.alpha[2] * ctx.physics.mu_g, a) for a in range(g.dim)])
         else:

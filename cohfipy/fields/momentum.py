@@ -29,14 +29,16 @@ from .operators import BlockStencil
 from .solvers import FORCING, small_inverse
 
 
-def stress_divergence(grid, u, mu, lam, c, *, laplacian):
-    """Component c of div(mu (grad u + grad u^T) + lam div(u) I) at the cells [Pa m^-1], for a
-    cell viscosity ``mu`` and second coefficient ``lam`` [Pa s] and velocity components ``u``.
-    ``laplacian=False`` leaves out div(mu grad u_c), the part that goes into the matrix."""
+def stress_divergence(grid, u, mu, lam, c, *, laplacian, face_share=None):
+    """Component c of div(s (mu (grad u + grad u^T) + lam div(u) I)) at the cells [Pa m^-1], for a
+    cell viscosity ``mu`` and second coefficient ``lam`` [Pa s], velocity components ``u`` and the
+    face share ``s`` of the stress (``face_share[a]`` on the faces of axis a; None: 1).
+    ``laplacian=False`` leaves out div(s mu grad u_c), the part that goes into the matrix."""
     out = 0.0
     div = sum(grid.cell_gradient(u[a], a) for a in range(grid.dim))
+    share = face_share if face_share is not None else [1.0] * grid.dim
     for a in range(grid.dim):
-        mu_f = grid.face_average(mu, a)
+        mu_f = share[a] * grid.face_average(mu, a)
         # d u_a / d x_c on the faces of axis a
         if a == c:
             transposed = grid.face_gradient(u[a], a)
@@ -46,7 +48,7 @@ def stress_divergence(grid, u, mu, lam, c, *, laplacian):
         if laplacian:
             face = face + mu_f * grid.face_gradient(u[c], a)
         out = out + (face - face[grid.minus[a]]) / grid.spacing[a]
-    bulk = grid.face_average(lam * div, c)
+    bulk = share[c] * grid.face_average(lam * div, c)
     return out + (bulk - bulk[grid.minus[c]]) / grid.spacing[c]
 
 
@@ -58,6 +60,7 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
     blk = BlockStencil(g, 3)
     vertical = c == g.vertical
     share = solids_shares(ctx.alpha)                                # the sizes' shares of the solids stress
+    face_share = solids_face_shares(g, share)
     kin = loc.kinetic
     grad_p = g.cell_gradient(st_new.p, c)
     grad_ps = g.cell_gradient(kin.pressure, c)
@@ -73,12 +76,12 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
         if k < 2:
             force = force - share[k] * grad_ps
             if k == 0:   # singlets: div(share mu grad u_1c) implicit, the rest of their share explicit
-                st.diffusion([g.face_average(share[0] * kin.mu_s, a) for a in range(g.dim)])
-                force = force + stress_divergence(g, st_new.u[0], share[0] * kin.mu_s, share[0] * kin.lambda_s, c,
-                                                  laplacian=False)
+                st.diffusion(singlet_viscosity(g, face_share, kin.mu_s))
+                force = force + stress_divergence(g, st_new.u[0], kin.mu_s, kin.lambda_s, c, laplacian=False,
+                                                  face_share=[f[0] for f in face_share])
             else:        # doublets: their share of the stress of the singlets' motion, explicit
-                force = force + stress_divergence(g, st_new.u[0], share[1] * kin.mu_s, share[1] * kin.lambda_s, c,
-                                                  laplacian=True)
+                force = force + stress_divergence(g, st_new.u[0], kin.mu_s, kin.lambda_s, c, laplacian=True,
+                                                  face_share=[f[1] for f in face_share])
         else:
             visc = ctx.alpha[2] * ph.mu_g
             st.diffusion([g.face_average(visc, a) for a in range(g.dim)])
@@ -114,6 +117,29 @@ def solids_shares(alpha):
     phi = alpha[0] + alpha[1]
     safe = np.where(phi > 0.0, phi, 1.0)
     return np.where(phi > 0.0, alpha[0] / safe, 1.0), np.where(phi > 0.0, alpha[1] / safe, 0.0)
+
+
+def solids_face_shares(grid, share) -> list:
+    """Per axis, (s_1, s_2) on its faces [-]: each size's share of the solids stress flux through
+    a face, the smaller of its two cells' shares, normalised so that the two add up to 1 (so the
+    whole stress passes and the mixture momentum is conserved). Not the face average: where a size
+    falls five decades across a face, the average would hand a cell holding 1e-8 of the solids half
+    its neighbour's share of the stress, and accelerate that phase there to metres per second
+    (measured: a doublet at 6.6 m/s against the gas in tests/test_fields_structured.py's column)."""
+    out = []
+    for a in range(grid.dim):
+        low = [np.minimum(s, s[grid.plus[a]]) for s in share]
+        total = low[0] + low[1]
+        safe = np.where(total > 0.0, total, 1.0)
+        # two cells that share no size at all (one all singlets, the other all doublets): averages
+        out.append(tuple(np.where(total > 0.0, low[k] / safe, grid.face_average(share[k], a)) for k in range(2)))
+    return out
+
+
+def singlet_viscosity(grid, face_share, mu_s):
+    """The face coefficient [Pa s] of the singlets' implicit div(s_1 mu_s grad u_1c) (the diffusion
+    term FiPy declares, fields.fipy_terms, and the fast assembly alike)."""
+    return [face_share[a][0] * grid.face_average(mu_s, a) for a in range(grid.dim)]
 
 
 def neighbour_rule(blk: BlockStencil, k: int, dilute, scale):
@@ -180,4 +206,5 @@ def solve(ctx: Context, c: int, flux, solver, *, tolerance=0.0, coefficients=Tru
     return [x[:, k] for k in range(3)], pressure_coefficients(ctx, blk) if coefficients else None, residual, info
 
 
-__all__ = ["assemble", "solve", "pressure_coefficients", "stress_divergence", "solids_shares", "neighbour_rule"]
+__all__ = ["assemble", "solve", "pressure_coefficients", "stress_divergence", "solids_shares",
+           "solids_face_shares", "singlet_viscosity", "neighbour_rule"]
