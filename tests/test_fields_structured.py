@@ -295,7 +295,8 @@ def test_face_shares_of_the_solids_stress_add_up_and_never_exceed_either_cell():
     s_1, s_2 = solids_face_shares(grid, share)[0]
     np.testing.assert_allclose(s_1 + s_2, 1.0, rtol=0, atol=1e-15)
     smaller = np.minimum(share[1], share[1][grid.plus[0]])
-    assert np.all(s_2 <= 1.0001 * smaller) and np.all(s_2 > 0.99 * smaller)
+    # normalised by the singlets' smaller share, 0.9 here: 1.1 x the doublets' smaller share
+    assert np.all(s_2 >= smaller) and np.all(s_2 <= smaller / 0.9 * (1 + 1e-12))
     assert np.max(s_2) < 1e-8 < 0.5 * np.max(share[1])
     empty = solids_shares((np.zeros(CELLS), np.zeros(CELLS)))     # no solids at all: guarded, finite
     assert np.all(np.isfinite(solids_face_shares(grid, empty)[0][0]))
