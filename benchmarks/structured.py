@@ -84,7 +84,16 @@ def run_case(name, end_time, keep=None):
         for s in sets:
             argv += ["--set", s]
         start = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-c", WRAPPER, info, *argv], capture_output=True, text=True)
+        # the child ends with this benchmark (Ctrl-C, SIGTERM): an orphaned run would go on
+        # loading the machine and writing into the same --out as the next one
+        child = subprocess.Popen([sys.executable, "-c", WRAPPER, info, *argv], stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        try:
+            _, stderr = child.communicate()
+        finally:
+            if child.poll() is None:
+                child.kill()
+        proc = subprocess.CompletedProcess(child.args, child.returncode, "", stderr)
         wall = time.perf_counter() - start
         if not os.path.exists(info) or json.load(open(info))["code"] != 0:
             return dict(kind=kind, sets=sets, end_time=end_time, failed=proc.stderr.strip().splitlines()[-1:],
@@ -227,7 +236,19 @@ def write_doc(results, path):
         f.write("\n".join(text))
 
 
+def _terminate_as_interrupt():
+    """SIGTERM (a scheduler's time limit, `kill`) ends the benchmark as Ctrl-C does, through the
+    finally that ends its child run."""
+    import signal
+
+    def handler(signum, frame):
+        raise KeyboardInterrupt
+
+    signal.signal(signal.SIGTERM, handler)
+
+
 def main(argv=None):
+    _terminate_as_interrupt()
     ap = parser(__doc__)
     ap.add_argument("--only", nargs="*", default=None, help="case names (see --list)")
     ap.add_argument("--kind", choices=("1d", "2d", "3d"), default=None)

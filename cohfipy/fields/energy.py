@@ -36,8 +36,29 @@ def production(ctx: Context, *, stress_work="dissipative"):
     return -kin.pressure * div, (work if stress_work == "dissipative" else -work), div
 
 
+def sources(ctx: Context, *, stress_work="dissipative"):
+    """(rate [W m^-3 per m^2 s^-2], explicit [W m^-3]) of the granular energy at the current
+    iterate: the theta-proportional terms as a rate (FiPy's ImplicitSourceTerm: implicit where it is
+    a sink), and the rest explicit, except that a negative explicit part (the density-gradient flux
+    mu_n grad n can draw energy out of a dilute cell) becomes a sink proportional to theta too
+    (Patankar): explicit, it drove theta below zero there, the solver's answer was clipped to the
+    floor, and the clipped cells left a residual (~1e-6) no step could get under, whatever its dt
+    (measured: the seeded 1-D column at phi = 0.04 at t = 1.17 s, stalled down to dt = 4e-9 s)."""
+    g, ph, src = ctx.grid, ctx.physics, ctx.src
+    kin = ctx.loc.kinetic
+    phi = ctx.alpha[0] + ctx.alpha[1]
+    theta = np.maximum(ctx.state.theta, ph.theta_floor)
+    n_eq = phi / ph.v_1
+    density_flux = [g.face_average(kin.mu_n, a) * g.face_gradient(n_eq, a) for a in range(g.dim)]
+    pressure_work, viscous_work, div = production(ctx, stress_work=stress_work)
+    rate = (-pressure_work - 1.5 * ph.rho_s * phi * theta * kin.zeta_U * div - src.energy_loss) / theta
+    explicit = g.divergence(density_flux) + viscous_work + src.energy_gain
+    rate = rate + np.minimum(explicit, 0.0) / theta
+    return np.where(np.isfinite(rate), rate, 0.0), np.maximum(explicit, 0.0)
+
+
 def assemble(ctx: Context, flux, *, stress_work="dissipative") -> Stencil:
-    g, ph, loc, src = ctx.grid, ctx.physics, ctx.loc, ctx.src
+    g, ph, loc = ctx.grid, ctx.physics, ctx.loc
     kin = loc.kinetic
     phi, phi_old = ctx.alpha[0] + ctx.alpha[1], ctx.alpha_old[0] + ctx.alpha_old[1]
     theta = np.maximum(ctx.state.theta, ph.theta_floor)
@@ -46,25 +67,26 @@ def assemble(ctx: Context, flux, *, stress_work="dissipative") -> Stencil:
     st.convection([1.5 * ph.rho_s * g.face_value(phi, flux[0][a], a, ctx.scheme) * flux[0][a] * g.area(a)
                    for a in range(g.dim)], ctx.scheme)
     st.diffusion([g.face_average(kin.kappa_theta, a) for a in range(g.dim)])
-    n_eq = phi / ph.v_1
-    mu_n = [g.face_average(kin.mu_n, a) for a in range(g.dim)]
-    density_flux = [mu_n[a] * g.face_gradient(n_eq, a) for a in range(g.dim)]
-    pressure_work, viscous_work, div = production(ctx, stress_work=stress_work)
     # the theta-proportional terms as implicit sinks (or explicit sources, by sign, as FiPy does)
-    rate = (-pressure_work - 1.5 * ph.rho_s * phi * theta * kin.zeta_U * div - src.energy_loss) / theta
-    st.implicit_source(np.where(np.isfinite(rate), rate, 0.0), theta)
-    st.source(g.divergence(density_flux) + viscous_work + src.energy_gain)
+    rate, explicit = sources(ctx, stress_work=stress_work)
+    st.implicit_source(rate, theta)
+    st.source(explicit)
     return st
 
 
 def solve(ctx: Context, flux, solver, *, stress_work="dissipative"):
     st = assemble(ctx, flux, stress_work=stress_work)
     a = st.matrix()
-    residual = float(np.linalg.norm(st.residual(ctx.state.theta)) / (np.linalg.norm(st.rhs) or 1.0))
-    theta, info = solver.solve(a, st.rhs, ctx.state.theta, where=" (granular energy)")
     floor = ctx.physics.theta_floor
+    r = st.residual(ctx.state.theta)
+    # a cell held at the floor whose equation would take theta lower still satisfies the bounded
+    # problem (its bound is active): its residual is not a lack of convergence (without this one
+    # clipped cell left a residual of ~1e-6 that no step could get under, whatever its dt)
+    r = np.where((ctx.state.theta <= floor) & (r < 0.0), 0.0, r)
+    residual = float(np.linalg.norm(r) / (np.linalg.norm(st.rhs) or 1.0))
+    theta, info = solver.solve(a, st.rhs, ctx.state.theta, where=" (granular energy)")
     clipped = int(np.sum(theta < floor))
     return np.maximum(theta, floor), clipped, residual, info
 
 
-__all__ = ["assemble", "solve", "production"]
+__all__ = ["assemble", "solve", "production", "sources"]

@@ -141,21 +141,16 @@ def momentum(dec: Declarations, ctx, c, flux):
 
 def energy(dec: Declarations, ctx, flux, *, stress_work="dissipative"):
     """(equation, theta variable) of the granular energy."""
-    g, ph, src = dec.grid, ctx.physics, ctx.src
+    g, ph = dec.grid, ctx.physics
     kin = ctx.loc.kinetic
     phi, phi_old = ctx.alpha[0] + ctx.alpha[1], ctx.alpha_old[0] + ctx.alpha_old[1]
-    theta_now = np.maximum(ctx.state.theta, ph.theta_floor)
     theta = dec.cell(ctx.state.theta, old=ctx.old.theta)
-    pressure_work, viscous_work, div = energy_balance.production(ctx, stress_work=stress_work)
-    rate = (-pressure_work - 1.5 * ph.rho_s * phi * theta_now * kin.zeta_U * div - src.energy_loss) / theta_now
-    n_eq = phi / ph.v_1
-    density_flux = [g.face_average(kin.mu_n, a) * g.face_gradient(n_eq, a) for a in range(g.dim)]
+    rate, explicit = energy_balance.sources(ctx, stress_work=stress_work)   # one home for the sources
     terms = dict(transient=dec.cell(1.5 * ph.rho_s * phi, old=1.5 * ph.rho_s * phi_old),
                  convection=dec.velocity([1.5 * ph.rho_s * g.face_value(phi, flux[0][a], a, ctx.scheme) * flux[0][a]
                                           for a in range(g.dim)]), scheme=ctx.scheme,
                  diffusion=dec.face([g.face_average(kin.kappa_theta, a) for a in range(g.dim)]),
-                 sink=dec.cell(np.where(np.isfinite(rate), rate, 0.0)),
-                 source=dec.cell(g.divergence(density_flux) + viscous_work + src.energy_gain))
+                 sink=dec.cell(rate), source=dec.cell(explicit))
     return dec.transport_equation(theta, terms), theta
 
 
