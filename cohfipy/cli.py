@@ -49,6 +49,9 @@ def format_report(report: dict) -> str:
                      f"{ts['dt_max']:.2e} s")
         lines.append(f"  {'time step set by':<36} {by}; {ts['retries']} retries"
                      + (f" (first: {ts['retry_reasons'][0]})" if ts["retry_reasons"] else ""))
+        if ts.get("stalled_accepted"):
+            lines.append(f"  {'steps accepted stalled':<36} {ts['stalled_accepted']} (worst residual "
+                         f"{ts['stalled_worst_residual']:.2g}, numerics.stall_tolerance)")
     if report.get("scene_reason"):
         lines.append(f"  scene (auto): {report['scene_reason']}")
     if report.get("stability_warning"):

@@ -275,7 +275,7 @@ SOLVER_METHODS = ("auto", "banded", "cg-rs", "gmres-sa", "gmres-bj", "direct")  
 
 #: the numerics.* settings only a field scene reads (the homogeneous scene ignores them)
 FIELD_NUMERICS = ("dt_initial", "dt_max", "dt_min", "cfl", "dt_control", "residual_fraction", "vanishing", "sweeps",
-                  "sweep_tolerance", "linear_rtol", "pressure_solver", "transport_solver", "pressure_relaxation",
+                  "sweep_tolerance", "stall_tolerance", "linear_rtol", "pressure_solver", "transport_solver", "pressure_relaxation",
                   "convection", "assembly", "frames", "checkpoint_every")
 
 
@@ -324,6 +324,11 @@ class Numerics:
     vanishing: str = "drag"
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]
     sweep_tolerance: float = 1e-6  #: every relative residual below this ends a step's sweeps [-]
+    #: a step whose sweeps stall (they would not reach sweep_tolerance at their rate) with every
+    #: residual below this is accepted and counted; above it, it is retried with half the step [-].
+    #: Stalls that no smaller step cures happen in plugs (a face velocity or a closure branch that
+    #: flips between sweeps); docs/fields.md
+    stall_tolerance: float = 1e-4
     linear_rtol: float = 1e-10     #: relative tolerance of the Krylov solves [-]
     #: periodic pressure Poisson; "auto": a banded LU where the matrix reorders to a narrow band
     #: (1-D columns), else CG + Ruge-Stueben AMG (fields.solvers)
@@ -361,6 +366,7 @@ class Numerics:
                                 ("samples", 3, 10**6), ("max_rhs_evaluations", 1000, 10**9)):
             _check(self, "numerics.", name, low, high, integer=True)
         _check(self, "numerics.", "sweep_tolerance", 1e-14, 1e-1, low_open=True)
+        _check(self, "numerics.", "stall_tolerance", 0.0, 1e-1)
         _check(self, "numerics.", "linear_rtol", 1e-15, 1e-3, low_open=True)
         _check(self, "numerics.", "pressure_relaxation", 0.0, 1.0, low_open=True)
         if self.dt_control not in ("cost", "target"):

@@ -52,6 +52,7 @@ class StepStats:
     failed_sweeps: int = 0                          # sweeps spent in attempts that were retried
     seconds: float = 0.0
     limit: str = ""                                 # what set the next time step (LIMITS)
+    stalled_at: float = 0.0                         # > 0: accepted stalled at this worst residual
 
 
 class NotConverged(Exception):
@@ -199,6 +200,10 @@ class Stepper:
                 return it, stats
             worst_by_sweep.append(worst)
             if _cannot_converge(worst_by_sweep, num.sweep_tolerance, num.sweeps):
+                if worst <= num.stall_tolerance:   # stalled close enough: accepted, and counted
+                    stats.stalled_at = worst
+                    stats.seconds = time.perf_counter() - start
+                    return it, stats
                 raise NotConverged(f"stalled after {stats.sweeps} sweeps ({_worst(stats)}): at its rate of "
                                    f"the last {STALL_WINDOW} sweeps it would not converge in {num.sweeps}")
         raise NotConverged(f"{num.sweeps} sweeps without convergence ({_worst(stats)})")

@@ -227,6 +227,7 @@ class StepLog:
 
     def __init__(self):
         self.dt, self.limits, self.failures, self.retries = [], {}, [], 0
+        self.stalled, self.stalled_worst = 0, 0.0   # steps accepted stalled, their worst residual
         self.planned_by = "dt_initial"   # what set the step now planned
 
     def record(self, taken, planned, stats):
@@ -240,6 +241,9 @@ class StepLog:
             limit = self.planned_by
         self.planned_by = stats.limit
         self.limits[limit] = self.limits.get(limit, 0) + 1
+        if stats.stalled_at:
+            self.stalled += 1
+            self.stalled_worst = max(self.stalled_worst, stats.stalled_at)
         self.retries += stats.retries
         for why in stats.failures:
             if len(self.failures) < self.KEEP_FAILURES:
@@ -249,7 +253,8 @@ class StepLog:
         dt = np.asarray(self.dt) if self.dt else np.zeros(1)
         return dict(dt_min=float(dt.min()), dt_median=float(np.median(dt)), dt_max=float(dt.max()),
                     limits=dict(sorted(self.limits.items(), key=lambda kv: -kv[1])), retries=self.retries,
-                    retry_reasons=list(self.failures))
+                    retry_reasons=list(self.failures), stalled_accepted=self.stalled,
+                    stalled_worst_residual=self.stalled_worst)
 
 
 def restart_key(scene) -> dict:
