@@ -309,7 +309,9 @@ class Numerics:
     max_rhs_evaluations: int = 200000
     # ---- field scenes (1d/2d/3d); the homogeneous scene ignores these
     dt_initial: float = 1e-5       #: first time step [s]
-    dt_max: float = 2.5e-4         #: largest time step [s]; inside the measured safe region (fields.checks.SAFE_DT)
+    #: largest time step [s]; inside the measured safe region (fields.checks.SAFE_DT): at 2.5e-4 s
+    #: the seeded 1-D column at phi = 0.04 ran away in a dilute cell next to a plug at t = 0.51 s
+    dt_max: float = 1e-4
     dt_min: float = 1e-9           #: below this a step that does not converge stops the run [s]
     cfl: float = 0.5               #: largest |U| dt / h of a phase on a face where it carries mass [-]
     #: how the sweep count moves dt: "cost" (fewest sweeps per simulated second, MFIX's ADJUSTDT

@@ -254,7 +254,8 @@ def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 130
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("cohfipy: interrupted; kept:") and "checkpoint.npz" in lines[0]
+    assert lines[0].startswith("cohfipy: the 1d scene: about ")   # said before the run starts
+    assert len(lines) == 2 and lines[1].startswith("cohfipy: interrupted; kept:") and "checkpoint.npz" in lines[1]
     checkpoint = out / "riser_checkpoint.npz"
     resumed = subprocess.run([sys.executable, "-m", "cohfipy.cli", *args[:-3], "--restart", str(checkpoint),
                               "--json", "-", "--no-progress"], capture_output=True, text=True, timeout=120)

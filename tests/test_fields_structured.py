@@ -180,10 +180,11 @@ def test_a_cheaply_converging_step_grows_and_a_costly_one_shrinks():
 def test_dt_max_and_cfl_are_named_when_they_set_the_step():
     step, grid, phys = stepper()
     st = FieldState.uniform(grid, n_1=0.01 / phys.v_1, theta=1e-5, dt=1e-4)
-    assert step.next_dt(st, 2.5e-4, _stats(2)) == (2.5e-4, "dt_max")
-    st.flux[2][0][:] = 2.0                                   # gas at 2 m/s: 0.5 h / 2 = 1.1e-5 s
-    dt, limit = step.next_dt(st, 2.5e-4, _stats(2))
-    assert limit == "cfl" and dt == pytest.approx(0.5 * grid.spacing[0] / 2.0)
+    dt_max = cf.Scene().numerics.dt_max
+    assert step.next_dt(st, dt_max, _stats(2)) == (dt_max, "dt_max")
+    st.flux[2][0][:] = 5.0                                   # gas at 5 m/s: 0.5 h / 5 = 4.5e-5 s
+    dt, limit = step.next_dt(st, dt_max, _stats(2))
+    assert limit == "cfl" and dt == pytest.approx(0.5 * grid.spacing[0] / 5.0)
 
 
 def test_a_stalled_step_is_given_up_early():

@@ -10,7 +10,7 @@ analysis visibly does not (it is the right answer only as the grid is refined: t
 
 The analysis on the grid is semi-discrete: the field's first-order time stepping (and the
 Rhie-Chow face velocities, whose smoothing grows with dt and which the analysis leaves out) damp a
-wave of frequency ~80 rad/s by a further 14-16 % at the default dt_max (2.5e-4 s), converging as dt falls: for the
+wave of frequency ~80 rad/s by a further 14-16 % at dt = 2.5e-4 s, converging as dt falls: for the
 14-cell wave below, 15.7, 10.8, 8.1, 5.8, 4.7 % at dt = 2.5e-4, 1e-4, 5e-5, 2.5e-5, 1e-5 s, with the
 frequency within 1.2 % throughout. The tests run the finest steps that keep them short; the
 numerical stability map (benchmarks/numerical_stability.py) shows the same over 28 ... 224 cells.
@@ -64,7 +64,7 @@ def predicted(scene, index, grid=True):
 
 
 def fine(dt):
-    """Fixed steps of dt [s], well below the default dt_max (2.5e-4 s; the CFL step on 28 of the paper's
+    """Fixed steps of dt [s], at or below the default dt_max (1e-4 s; the CFL step on 28 of the paper's
     cells is 3.5e-4 s at phi = 0.04)."""
     return {"numerics.dt_max": dt, "numerics.dt_initial": dt}
 
@@ -85,7 +85,7 @@ def test_a_14_cell_wave_grows_and_travels_as_the_grid_analysis_says():
     g_cfl, _ = fitted(*seeded_run(column(0.04, 28), "1d", k, vec, lin.base), END)
     g_fine, w_fine = fitted(*seeded_run(column(0.04, 28, **fine(1e-5)), "1d", k, vec, lin.base), END)
     assert s_grid.real > 20.0
-    # measured: default step (2.5e-4 s) 31.5, dt 1e-5 35.65 (4.7 %); grid analysis 37.41; continuum 42.7 s^-1
+    # measured: 2.5e-4 s steps 31.5, dt 1e-5 35.65 (4.7 %); grid analysis 37.41; continuum 42.7 s^-1
     assert abs(g_fine - s_grid.real) < 0.05 * s_grid.real, (g_fine, s_grid)
     assert abs(g_fine - s_grid.real) < 0.4 * abs(g_cfl - s_grid.real)      # the time error falls with dt
     assert abs(g_fine - s_grid.real) < 0.4 * abs(g_fine - s_cont.real)     # the grid, not the continuum
