@@ -271,8 +271,11 @@ def test_a_grid_finer_than_a_particle_is_one_warning_line(capsys):
     assert main(["run", riser, "--scene", "2d", "--set", "box.cells=60,4,1", "--set", "end_time=2e-5",
                  "--no-progress"]) == 0
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["cohfipy: warning: box.cells: cells of 5.39e-05 m are finer than a particle diameter "
-                   "(6.4e-05 m); the continuum model is not meant for that"]
+    warnings = [line for line in err if "warning" in line]
+    assert warnings == ["cohfipy: warning: box.cells: cells of 5.39e-05 m are finer than a particle diameter "
+                        "(6.4e-05 m); the continuum model is not meant for that"]
+    others = [line for line in err if line not in warnings]
+    assert len(others) == 1 and others[0].startswith("cohfipy: the 2d scene: about ")
 
 
 def test_a_seeded_start_keeps_the_box_solid_fraction():
