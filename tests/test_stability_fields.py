@@ -82,7 +82,8 @@ def test_a_14_cell_wave_grows_and_travels_as_the_grid_analysis_says():
     # the box's second mode on 28 cells: k dy = 2 pi / 14, the same mode as j = 8 of the paper's 112
     lin, k, s_grid, vec = predicted(column(0.04, 28), (0, 2, 0))
     _, _, s_cont, _ = predicted(column(0.04, 28), (0, 2, 0), grid=False)
-    g_cfl, _ = fitted(*seeded_run(column(0.04, 28), "1d", k, vec, lin.base), END)
+    # the coarse run at 2.5e-4 s steps (the default was that until dt_max went to 1e-4 s)
+    g_cfl, _ = fitted(*seeded_run(column(0.04, 28, **fine(2.5e-4)), "1d", k, vec, lin.base), END)
     g_fine, w_fine = fitted(*seeded_run(column(0.04, 28, **fine(1e-5)), "1d", k, vec, lin.base), END)
     assert s_grid.real > 20.0
     # measured: 2.5e-4 s steps 31.5, dt 1e-5 35.65 (4.7 %); grid analysis 37.41; continuum 42.7 s^-1
