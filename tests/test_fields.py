@@ -227,7 +227,7 @@ def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path):
     import textwrap
     import time
 
-    marker = tmp_path / "started"
+    marker, fast = tmp_path / "started", tmp_path / "fast"
     plugin = tmp_path / "slow.py"
     plugin.write_text(textwrap.dedent(f"""
         import pathlib, time
@@ -235,7 +235,8 @@ def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path):
         calls = [0]
         def slow(*a, **k):
             calls[0] += 1
-            if calls[0] > 200:                 # some steps in: then it crawls
+            # some steps in: then it crawls (not in the resumed run, which the test lets run fast)
+            if calls[0] > 200 and not pathlib.Path({str(fast)!r}).exists():
                 pathlib.Path({str(marker)!r}).write_text("x")
                 time.sleep(0.02)
             return khb(*a, **k)
@@ -257,6 +258,7 @@ def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path):
     assert lines[0].startswith("cohfipy: the 1d scene: about ")   # said before the run starts
     assert len(lines) == 2 and lines[1].startswith("cohfipy: interrupted; kept:") and "checkpoint.npz" in lines[1]
     checkpoint = out / "riser_checkpoint.npz"
+    fast.write_text("x")
     resumed = subprocess.run([sys.executable, "-m", "cohfipy.cli", *args[:-3], "--restart", str(checkpoint),
                               "--json", "-", "--no-progress"], capture_output=True, text=True, timeout=120)
     assert resumed.returncode == 0, resumed.stderr
