@@ -202,7 +202,8 @@ def table(results) -> str:
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
         if "stats" not in r:
-            rows.append(f"| {name} | | {r['end_time']:g} | failed: {' '.join(r['failed'])} | | | | | | | | | | "
+            why = " ".join(r["failed"]).split("; kept:")[0]   # the run's own line, without its temporary paths
+            rows.append(f"| {name} | | {r['end_time']:g} | failed: {why} | | | | | | | | | | "
                         f"{r['wall_time']:.0f} s | |")
             continue
         st = r["stats"]
@@ -228,10 +229,12 @@ def write_doc(results, path):
             "settings in its name, run as a process on this 2-core machine. Values are means ± std over the second",
             "half of the run (1–2 s for 2-s runs); 'halves agree' when the means of its two halves differ by less",
             "than the std for f_agg, J_s and θ. Wall time and peak memory are the process's.", "",
-            table(results), "",
-            "![histories](../benchmarks/results/structured_histories.png)",
-            "![time steps](../benchmarks/results/structured_dt.png)",
-            "![snapshots](../benchmarks/results/structured_snapshots.png)", ""]
+            table(results), ""]
+    for name, label in (("structured_histories.png", "histories"), ("structured_dt.png", "time steps"),
+                        ("structured_snapshots.png", "snapshots")):
+        if os.path.exists(os.path.join(HERE, "results", name)):
+            text.append(f"![{label}](../benchmarks/results/{name})")
+    text.append("")
     with open(path, "w") as f:
         f.write("\n".join(text))
 
