@@ -293,6 +293,7 @@ class Stepper:
         c["dt"] = base * DT_FACTOR ** c["direction"]
         return c["dt"]
 
+
 def _cannot_converge(worst, tolerance, sweeps) -> bool:
     """True when the worst residual, falling at its geometric rate over the last STALL_WINDOW
     sweeps, would not reach ``tolerance`` within ``sweeps`` in all: the step is retried with a
