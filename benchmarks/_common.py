@@ -9,6 +9,15 @@ import subprocess
 import sys
 import time
 
+#: ``python -c WRAPPER INFO.json ARGS...``: the cohfipy CLI in a fresh interpreter, writing its exit
+#: code and its own peak memory [kB] to INFO.json (benchmarks/fields.py, benchmarks/structured.py)
+WRAPPER = """
+import json, resource, sys
+from cohfipy.cli import main
+code = main(sys.argv[2:])
+json.dump({"code": code, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}, open(sys.argv[1], "w"))
+"""
+
 
 def median_time(fun, repeats):
     """Median wall time of fun() over ``repeats`` calls [s], and the last return value."""

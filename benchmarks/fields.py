@@ -26,7 +26,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine  # noqa: E402
+from _common import WRAPPER, machine  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 CONFIGS = [("1d", "1,112,1"), ("2d", "25,112,1"), ("3d", "12,56,12"), ("3d", "25,112,25")]
@@ -34,14 +34,6 @@ BASELINE = {("1d", "1,112,1"), ("2d", "25,112,1")}
 # a step FiPy's baseline and the fast path both take unchanged (the CFL limit is ~2.4e-4 s)
 FIXED = ["numerics.dt_initial=1e-4", "numerics.dt_max=1e-4", "numerics.dt_min=2.5e-5", "numerics.cfl=10",
          "numerics.frames=1"]
-
-# run the CLI in a fresh interpreter and report its own peak memory
-WRAPPER = """
-import json, resource, sys
-from cohfipy.cli import main
-code = main(sys.argv[2:])
-json.dump({"code": code, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}, open(sys.argv[1], "w"))
-"""
 
 
 def run(kind, cells, end_time, extra=()):

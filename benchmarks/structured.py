@@ -29,7 +29,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine, parse, parser  # noqa: E402
+from _common import WRAPPER, machine, parse, parser  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 NON_COHESIVE = ["closures.cohesion=non_cohesive", "options.mfix_gas_terms=true"]
@@ -42,7 +42,7 @@ def _cases():
     for phi in (0.00225, 0.01, 0.04):
         cases[f"1d_phi{phi}"] = ("1d", [f"solids_fraction={phi}"])
         for v in (0.34, 0.59):
-            cases[f"2d_phi{phi}_va{v}"] = ("2d", [f"solids_fraction={phi}", f"cohesion.v_a_crit={v * 1e-2}"])
+            cases[f"2d_phi{phi}_va{v}"] = ("2d", [f"solids_fraction={phi}", f"cohesion.v_a_crit={v * 1e-2:g}"])
     for phi in (0.01, 0.04):
         for kind in ("1d", "2d"):
             cases[f"{kind}_noncohesive_phi{phi}"] = (kind, [f"solids_fraction={phi}", *NON_COHESIVE])
@@ -62,14 +62,6 @@ def _cases():
 
 
 CASES = _cases()
-
-# run the CLI in a fresh interpreter and report its own peak memory
-WRAPPER = """
-import json, resource, sys
-from cohfipy.cli import main
-code = main(sys.argv[2:])
-json.dump({"code": code, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}, open(sys.argv[1], "w"))
-"""
 
 
 def run_case(name, end_time, keep=None):
