@@ -50,6 +50,14 @@ def _cases():
     cases["1d_phi0.04_56cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,56,1"])
     cases["1d_phi0.04_224cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,224,1"])
     cases["1d_phi0.04_dtmax1.25e-4"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=1.25e-4"])
+    cases["1d_phi0.04_dtmax2.5e-4"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=2.5e-4"])
+    # the sweep tolerance: how converged each step must be, against what it costs
+    for tol in ("1e-5", "1e-4"):
+        cases[f"1d_phi0.04_dtmax2.5e-4_sweeptol{tol}"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=2.5e-4",
+                                                               f"numerics.sweep_tolerance={tol}"])
+    # the face means of the kinetic coefficients: the arithmetic one ran this column away at 0.51 s
+    cases["1d_phi0.04_dtmax2.5e-4_arithmetic"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=2.5e-4",
+                                                          "numerics.face_coefficients=arithmetic"])
     cases["2d_phi0.04_13x56"] = ("2d", ["solids_fraction=0.04", "box.cells=13,56,1"])
     # the step controller's rules and the vanishing-phase treatments, like for like
     cases["1d_phi0.04_dtcontrol_target"] = ("1d", ["solids_fraction=0.04", "numerics.dt_control=target"])

@@ -274,7 +274,8 @@ SOLVER_METHODS = ("auto", "banded", "cg-rs", "gmres-sa", "gmres-bj", "direct")  
 
 
 #: the numerics.* settings only a field scene reads (the homogeneous scene ignores them)
-FIELD_NUMERICS = ("dt_initial", "dt_max", "dt_min", "cfl", "dt_control", "residual_fraction", "vanishing", "sweeps",
+FIELD_NUMERICS = ("dt_initial", "dt_max", "dt_min", "cfl", "dt_control", "residual_fraction", "vanishing",
+                  "face_coefficients", "sweeps",
                   "sweep_tolerance", "stall_tolerance", "linear_rtol", "pressure_solver", "transport_solver", "pressure_relaxation",
                   "convection", "assembly", "frames", "checkpoint_every")
 
@@ -324,6 +325,11 @@ class Numerics:
     #: evaluated at the residual fraction, as OpenFOAM's multiphaseEuler), "neighbour" (its
     #: velocity the mean of its non-dilute neighbours', MFIX's DIL_EP_S rule) or "none"
     vanishing: str = "drag"
+    #: face values of the solids' kinetic transport coefficients (kappa_theta, mu_n, mu_s):
+    #: "harmonic" (MFIX's AVG_H; FiPy's harmonicFaceValue) or "arithmetic". Per particle they jump
+    #: by decades between a plug and the void beside it, and the arithmetic mean drove the void's
+    #: granular energy away (docs/fields.md)
+    face_coefficients: str = "harmonic"
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]
     sweep_tolerance: float = 1e-6  #: every relative residual below this ends a step's sweeps [-]
     #: a step whose sweeps stall (they would not reach sweep_tolerance at their rate) with every
@@ -376,6 +382,9 @@ class Numerics:
         _check(self, "numerics.", "residual_fraction", 0.0, 1e-2, low_open=True)
         if self.vanishing not in ("drag", "neighbour", "none"):
             raise InputError("numerics.vanishing", self.vanishing, "must be one of drag, neighbour, none")
+        if self.face_coefficients not in ("harmonic", "arithmetic"):
+            raise InputError("numerics.face_coefficients", self.face_coefficients,
+                             "must be one of harmonic, arithmetic")
         if self.vanishing == "neighbour" and self.assembly == "fipy":
             raise InputError("numerics.vanishing", self.vanishing, "replaces matrix rows, which FiPy's terms "
                              "cannot declare: use drag or none with numerics.assembly = fipy")

@@ -240,6 +240,8 @@ def test_direct_pressure_solve_equals_cg():
     ("numerics.residual_fraction", "nan"), ("numerics.residual_fraction", "inf"),
     ("numerics.residual_fraction", "0.5"), ("numerics.residual_fraction", "abc"),
     ("numerics.dt_control", "mfix"), ("numerics.dt_control", ""),
+    ("numerics.face_coefficients", "geometric"), ("numerics.face_coefficients", "Harmonic"),
+    ("numerics.face_coefficients", ""),
 ])
 def test_bad_step_and_vanishing_settings_name_the_parameter(key, value):
     with pytest.raises(cf.InputError) as info:
@@ -301,3 +303,85 @@ def test_face_shares_of_the_solids_stress_add_up_and_never_exceed_either_cell():
     assert np.max(s_2) < 1e-8 < 0.5 * np.max(share[1])
     empty = solids_shares((np.zeros(CELLS), np.zeros(CELLS)))     # no solids at all: guarded, finite
     assert np.all(np.isfinite(solids_face_shares(grid, empty)[0][0]))
+
+
+# ---------------------------------------------------------------------------- plug edges
+
+ROOT = __import__("os").path.dirname(__import__("os").path.dirname(__import__("os").path.abspath(__file__)))
+#: the seeded 1-D column of the paper's riser at phi = 0.04 (models/riser.py, 112 cells, dt_max =
+#: 2.5e-4 s) at t = 0.50 s, run with arithmetic face coefficients: plugs up to phi = 0.3 with voids
+#: between them. From here the arithmetic run heated the void below a plug to theta = 2.7e6 m^2/s^2
+#: and stopped at t = 0.509 s (benchmarks/structured.py, case 1d_phi0.04_dtmax2.5e-4_arithmetic)
+PLUG_COLUMN = __import__("os").path.join(ROOT, "tests", "data", "plug_column_phi004_t050.npz")
+
+
+def test_harmonic_face_mean_by_hand():
+    """2 a b / (a + b) on each face of a periodic row, 0 beside a zero, never above twice the
+    smaller value, and exact for equal values (so uniform states see no difference)."""
+    grid = Grid.of(cf.Box(size=(1.0, 4.0, 1.0), cells=(1, 4, 1)), "1d")
+    q = np.array([1.0, 3.0, 0.0, 5.0])
+    np.testing.assert_allclose(grid.face_harmonic(q, 0), [1.5, 0.0, 0.0, 2 * 5 * 1 / 6], rtol=1e-15)
+    np.testing.assert_array_equal(grid.face_harmonic(np.full(4, 0.7), 0), np.full(4, 0.7))
+    rng = np.random.default_rng(3)
+    r = 10.0 ** rng.uniform(-20, 2, 4)
+    assert np.all(grid.face_harmonic(r, 0) <= 2 * np.minimum(r, r[grid.plus[0]]) * (1 + 1e-15))
+
+
+def plug_beside_a_void(coefficients):
+    """A context on a manufactured plug edge: cells 12-15 a plug at phi = 0.3 holding no granular
+    energy (theta at the floor), the rest a void at phi = 0.002 with theta = 1e-3 m^2/s^2."""
+    scene = column_scene(solids_fraction=0.04)
+    grid = Grid.of(scene.box, "1d")
+    phys = Physics(scene)
+    phi = np.full(CELLS, 0.002)
+    phi[12:16] = 0.3
+    phi *= 0.04 / np.mean(phi)
+    st = FieldState.uniform(grid, n_1=0.04 / phys.v_1, theta=1e-3, dt=1e-4)
+    st.n_1 = phi / phys.v_1
+    st.theta[12:16] = phys.theta_floor
+    ctx = context.build(phys, st, st, 1e-4, phys.mean_pressure_gradient(0.04), 0.04, coefficients=coefficients)
+    return ctx, phi, phys, grid
+
+
+def test_a_cell_without_granular_energy_exports_none():
+    """The density-gradient heat flux mu_n grad n runs from the dense side to the dilute one and
+    takes its energy from the dense cell. A plug cell at the theta floor has none to give: with
+    harmonic face coefficients its faces carry nothing; with arithmetic ones (the void's mu_n,
+    ~theta^(3/2)/n, halved) one step of 1e-4 s would take out many times all the granular energy
+    the plug cell holds, energy created from nothing (it is what heated the void in the runaway)."""
+    from cohfipy.fields import energy
+
+    flux = {}
+    for rule in ("harmonic", "arithmetic"):
+        ctx, phi, phys, grid = plug_beside_a_void(rule)
+        flux[rule] = energy.density_gradient_flux(ctx)[0]
+    edges = [11, 15]                     # the faces between the void and the plug (face i: cells i, i+1)
+    dt, h = 1e-4, grid.spacing[0]
+    held = 1.5 * phys.rho_s * 0.3 * phys.theta_floor * h          # [J m^-2] in one plug cell
+    held_void = 1.5 * phys.rho_s * phi[0] * 1e-3 * h
+    for f in edges:
+        assert abs(flux["harmonic"][f]) * dt <= held
+        assert abs(flux["arithmetic"][f]) * dt > 1e-3 * held_void    # the void's scale, not the plug's
+    # away from the edges (void-void, plug-plug faces: equal cells) the two rules agree
+    inner = [f for f in range(CELLS) if f not in edges]
+    np.testing.assert_allclose(flux["harmonic"][inner], flux["arithmetic"][inner], rtol=1e-12, atol=0)
+
+
+def test_the_plug_column_that_ran_away_keeps_going():
+    """From the plug column at t = 0.50 s (PLUG_COLUMN) the default (harmonic) face coefficients
+    run through the window in which the arithmetic ones ran away, with dt_max = 2.5e-4 s, and keep
+    theta below the square of a doublet's terminal slip and every solid velocity below that slip
+    plus the largest gas speed (the scales the gas can drive; the arithmetic run reached theta =
+    2.7e6 m^2/s^2 and 17 m/s)."""
+    model = cf.load_model(__import__("os").path.join(ROOT, "models", "riser.py"))
+    scene = cf.apply_settings(model.scene, {"solids_fraction": 0.04, "numerics.dt_max": 2.5e-4,
+                                            "end_time": 0.512, "numerics.frames": 1})
+    grid = Grid.of(scene.box, "1d")
+    start = FieldState.from_arrays(grid, dict(np.load(PLUG_COLUMN)))
+    assert start.t == pytest.approx(0.50) and np.max(start.fractions(Physics(scene).v_1)[0]) > 0.2
+    end = field_run.run(scene, "1d", initial=start).state
+    assert end.t == pytest.approx(0.512)
+    slip = stokes_terminal_slip(Physics(scene).d_2, scene)
+    assert np.max(end.theta) < slip**2
+    gas = np.max(np.abs(end.u[2]))
+    assert np.max(np.abs(end.u[0])) < slip + gas and np.max(np.abs(end.u[1])) < slip + gas

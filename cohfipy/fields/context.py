@@ -46,6 +46,9 @@ class Context:
     #: numerics.vanishing = "neighbour": per solid phase, the cells where it is below the residual
     #: fraction (its momentum row is replaced there); None otherwise
     vanishing: tuple = None
+    #: numerics.face_coefficients: "harmonic" or "arithmetic" face values of the solids' kinetic
+    #: transport coefficients (kappa_theta, mu_n, mu_s)
+    coefficients: str = "harmonic"
 
     @property
     def drag(self):
@@ -62,6 +65,16 @@ class Context:
         ph = self.physics
         return (ph.rho_s, ph.rho_s, ph.rho_g)
 
+    def face_coefficient(self, q, a: int):
+        """A kinetic-theory transport coefficient [any unit] on the faces of axis a: its harmonic
+        mean (the default) or the arithmetic one (numerics.face_coefficients, docs/fields.md).
+        Between a plug and the void beside it these coefficients per particle jump by decades, and
+        the arithmetic mean hands the plug's faces the void's value: that ran the seeded 1-D column
+        at phi = 0.04 away at t = 0.51 s (theta 3e6 m^2/s^2) with 2.5e-4 s steps."""
+        if self.coefficients == "harmonic":
+            return self.grid.face_harmonic(q, a)
+        return self.grid.face_average(q, a)
+
     def face_alpha(self, k: int, a: int, flux=None):
         """Phase k's volume fraction on the faces of axis a (upwind of its face velocity, or the
         face average with central convection): the value the population balance convects."""
@@ -76,10 +89,11 @@ class Context:
 
 def build(physics: Physics, state: FieldState, old: FieldState, dt: float, G: float,
           phi_mean: float, scheme: str = "upwind", *, vanishing: str = "none",
-          residual_fraction: float = 0.0) -> Context:
+          residual_fraction: float = 0.0, coefficients: str = "harmonic") -> Context:
     """The closures and derived fields of the current iterate ``state``; ``phi_mean`` is the
     box's total solid fraction, exactly as given (it is conserved). ``vanishing`` and
-    ``residual_fraction``: numerics.vanishing and numerics.residual_fraction (docs/fields.md)."""
+    ``residual_fraction``: numerics.vanishing and numerics.residual_fraction; ``coefficients``:
+    numerics.face_coefficients (docs/fields.md)."""
     g = physics.v_1
     alpha = state.fractions(g)
     alpha_old = old.fractions(g)
@@ -89,7 +103,8 @@ def build(physics: Physics, state: FieldState, old: FieldState, dt: float, G: fl
                           phi=phi, transport=True, drag_phi=branch_phi(physics, phi, alpha_old, phi_mean))
     k_agg, k_brk = physics.rate_constants(src.local, state.n_1, theta)
     floor = PHI_FLOOR * float(np.mean(alpha[0] + alpha[1]))
-    ctx = Context(state.grid, physics, state, old, dt, G, src, alpha, alpha_old, k_agg, k_brk, floor, scheme)
+    ctx = Context(state.grid, physics, state, old, dt, G, src, alpha, alpha_old, k_agg, k_brk, floor, scheme,
+                  coefficients=coefficients)
     below = (alpha[0] < residual_fraction, alpha[1] < residual_fraction)
     if vanishing == "drag" and physics.has_gas and (below[0].any() or below[1].any()):
         ctx.beta = residual_drag(physics, state, alpha, phi, src.local, residual_fraction, below)

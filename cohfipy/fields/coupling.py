@@ -90,7 +90,8 @@ class Stepper:
     def _sweep(self, it: FieldState, old: FieldState, dt: float, stats: StepStats):
         g, num = self.grid, self.numerics
         ctx = context.build(self.physics, it, old, dt, self.G, self.phi_mean, num.convection,
-                            vanishing=num.vanishing, residual_fraction=num.residual_fraction)
+                            vanishing=num.vanishing, residual_fraction=num.residual_fraction,
+                            coefficients=num.face_coefficients)
         flux = it.flux
         if self.fipy is not None:
             return self._sweep_fipy(ctx, it, stats)

@@ -36,6 +36,16 @@ def production(ctx: Context, *, stress_work="dissipative"):
     return -kin.pressure * div, (work if stress_work == "dissipative" else -work), div
 
 
+def density_gradient_flux(ctx: Context) -> list:
+    """Per axis, mu_n grad n_eq on its faces [W m^-2]: the part of the granular heat flux that the
+    density gradient drives (closures.md, the MFIX Kphi_s term), from the dense side to the dilute.
+    Its face coefficient is the harmonic mean by default (Context.face_coefficient), so a cell with
+    no granular energy exports none: mu_n ~ theta^(3/2)/n is 0 there."""
+    g, kin = ctx.grid, ctx.loc.kinetic
+    n_eq = (ctx.alpha[0] + ctx.alpha[1]) / ctx.physics.v_1
+    return [ctx.face_coefficient(kin.mu_n, a) * g.face_gradient(n_eq, a) for a in range(g.dim)]
+
+
 def sources(ctx: Context, *, stress_work="dissipative"):
     """(rate [W m^-3 per m^2 s^-2], explicit [W m^-3]) of the granular energy at the current
     iterate: the theta-proportional terms as a rate (FiPy's ImplicitSourceTerm: implicit where it is
@@ -48,8 +58,7 @@ def sources(ctx: Context, *, stress_work="dissipative"):
     kin = ctx.loc.kinetic
     phi = ctx.alpha[0] + ctx.alpha[1]
     theta = np.maximum(ctx.state.theta, ph.theta_floor)
-    n_eq = phi / ph.v_1
-    density_flux = [g.face_average(kin.mu_n, a) * g.face_gradient(n_eq, a) for a in range(g.dim)]
+    density_flux = density_gradient_flux(ctx)
     pressure_work, viscous_work, div = production(ctx, stress_work=stress_work)
     rate = (-pressure_work - 1.5 * ph.rho_s * phi * theta * kin.zeta_U * div - src.energy_loss) / theta
     explicit = g.divergence(density_flux) + viscous_work + src.energy_gain
@@ -66,7 +75,7 @@ def assemble(ctx: Context, flux, *, stress_work="dissipative") -> Stencil:
     st.transient((1.5 * ph.rho_s * phi, 1.5 * ph.rho_s * phi_old), ctx.dt, ctx.old.theta)
     st.convection([1.5 * ph.rho_s * g.face_value(phi, flux[0][a], a, ctx.scheme) * flux[0][a] * g.area(a)
                    for a in range(g.dim)], ctx.scheme)
-    st.diffusion([g.face_average(kin.kappa_theta, a) for a in range(g.dim)])
+    st.diffusion([ctx.face_coefficient(kin.kappa_theta, a) for a in range(g.dim)])
     # the theta-proportional terms as implicit sinks (or explicit sources, by sign, as FiPy does)
     rate, explicit = sources(ctx, stress_work=stress_work)
     st.implicit_source(rate, theta)
@@ -89,4 +98,4 @@ def solve(ctx: Context, flux, solver, *, stress_work="dissipative"):
     return np.maximum(theta, floor), clipped, residual, info
 
 
-__all__ = ["assemble", "solve", "production", "sources"]
+__all__ = ["assemble", "solve", "production", "sources", "density_gradient_flux"]

@@ -124,7 +124,7 @@ def momentum(dec: Declarations, ctx, c, flux):
         mass = [ctx.mass_flux(k, a, flux) / g.area(a) for a in range(g.dim)]
         if k == 0:
             shares = momentum_balance.solids_face_shares(g, momentum_balance.solids_shares(ctx.alpha))
-            diffusion = dec.face(momentum_balance.singlet_viscosity(g, shares, kin.mu_s))
+            diffusion = dec.face(momentum_balance.singlet_viscosity(g, shares, kin.mu_s, ctx.face_coefficient))
         elif k == 2:
             diffusion = dec.face([g.face_average(ctx.alpha[2] * ctx.physics.mu_g, a) for a in range(g.dim)])
         else:
@@ -149,7 +149,7 @@ def energy(dec: Declarations, ctx, flux, *, stress_work="dissipative"):
     terms = dict(transient=dec.cell(1.5 * ph.rho_s * phi, old=1.5 * ph.rho_s * phi_old),
                  convection=dec.velocity([1.5 * ph.rho_s * g.face_value(phi, flux[0][a], a, ctx.scheme) * flux[0][a]
                                           for a in range(g.dim)]), scheme=ctx.scheme,
-                 diffusion=dec.face([g.face_average(kin.kappa_theta, a) for a in range(g.dim)]),
+                 diffusion=dec.face([ctx.face_coefficient(kin.kappa_theta, a) for a in range(g.dim)]),
                  sink=dec.cell(rate), source=dec.cell(explicit))
     return dec.transport_equation(theta, terms), theta
 

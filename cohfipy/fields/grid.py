@@ -112,6 +112,15 @@ class Grid:
         interpolation FiPy's ``arithmeticFaceValue`` uses)."""
         return 0.5 * (q + q[self.plus[a]])
 
+    def face_harmonic(self, q, a):
+        """Harmonic mean 2 q_P q_N / (q_P + q_N) of a non-negative cell field on the faces of axis
+        ``a`` (FiPy's ``harmonicFaceValue``): 0 where either cell's value is 0, so a coefficient
+        that jumps by decades across a face takes the smaller side's value (Patankar 1980, s4.2.3)."""
+        q_plus = q[self.plus[a]]
+        total = q + q_plus
+        inside = np.real(total) > 0.0
+        return np.where(inside, 2.0 * q * q_plus / np.where(inside, total, 1.0), 0.0)
+
     def face_gradient(self, q, a):
         """d q / d x_a on the faces of axis ``a`` [q m^-1] (two-point, exact across the seam)."""
         return (q[self.plus[a]] - q) / self.spacing[a]

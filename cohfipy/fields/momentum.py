@@ -29,16 +29,19 @@ from .operators import BlockStencil
 from .solvers import FORCING, small_inverse
 
 
-def stress_divergence(grid, u, mu, lam, c, *, laplacian, face_share=None):
+def stress_divergence(grid, u, mu, lam, c, *, laplacian, face_share=None, face_mean=None):
     """Component c of div(s (mu (grad u + grad u^T) + lam div(u) I)) at the cells [Pa m^-1], for a
     cell viscosity ``mu`` and second coefficient ``lam`` [Pa s], velocity components ``u`` and the
     face share ``s`` of the stress (``face_share[a]`` on the faces of axis a; None: 1).
-    ``laplacian=False`` leaves out div(s mu grad u_c), the part that goes into the matrix."""
+    ``laplacian=False`` leaves out div(s mu grad u_c), the part that goes into the matrix.
+    ``face_mean(q, a)``: how ``mu`` goes onto the faces (Context.face_coefficient; None: the
+    arithmetic mean)."""
     out = 0.0
     div = sum(grid.cell_gradient(u[a], a) for a in range(grid.dim))
     share = face_share if face_share is not None else [1.0] * grid.dim
+    face_mean = grid.face_average if face_mean is None else face_mean
     for a in range(grid.dim):
-        mu_f = share[a] * grid.face_average(mu, a)
+        mu_f = share[a] * face_mean(mu, a)
         # d u_a / d x_c on the faces of axis a
         if a == c:
             transposed = grid.face_gradient(u[a], a)
@@ -76,12 +79,14 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
         if k < 2:
             force = force - share[k] * grad_ps
             if k == 0:   # singlets: div(share mu grad u_1c) implicit, the rest of their share explicit
-                st.diffusion(singlet_viscosity(g, face_share, kin.mu_s))
+                st.diffusion(singlet_viscosity(g, face_share, kin.mu_s, ctx.face_coefficient))
                 force = force + stress_divergence(g, st_new.u[0], kin.mu_s, kin.lambda_s, c, laplacian=False,
-                                                  face_share=[f[0] for f in face_share])
+                                                  face_share=[f[0] for f in face_share],
+                                                  face_mean=ctx.face_coefficient)
             else:        # doublets: their share of the stress of the singlets' motion, explicit
                 force = force + stress_divergence(g, st_new.u[0], kin.mu_s, kin.lambda_s, c, laplacian=True,
-                                                  face_share=[f[1] for f in face_share])
+                                                  face_share=[f[1] for f in face_share],
+                                                  face_mean=ctx.face_coefficient)
         else:
             visc = ctx.alpha[2] * ph.mu_g
             st.diffusion([g.face_average(visc, a) for a in range(g.dim)])
@@ -136,10 +141,12 @@ def solids_face_shares(grid, share) -> list:
     return out
 
 
-def singlet_viscosity(grid, face_share, mu_s):
+def singlet_viscosity(grid, face_share, mu_s, face_mean=None):
     """The face coefficient [Pa s] of the singlets' implicit div(s_1 mu_s grad u_1c) (the diffusion
-    term FiPy declares, fields.fipy_terms, and the fast assembly alike)."""
-    return [face_share[a][0] * grid.face_average(mu_s, a) for a in range(grid.dim)]
+    term FiPy declares, fields.fipy_terms, and the fast assembly alike); ``face_mean`` as in
+    stress_divergence."""
+    face_mean = grid.face_average if face_mean is None else face_mean
+    return [face_share[a][0] * face_mean(mu_s, a) for a in range(grid.dim)]
 
 
 def neighbour_rule(blk: BlockStencil, k: int, dilute, scale):
