@@ -46,19 +46,20 @@ def _cases():
     for phi in (0.01, 0.04):
         for kind in ("1d", "2d"):
             cases[f"{kind}_noncohesive_phi{phi}"] = (kind, [f"solids_fraction={phi}", *NON_COHESIVE])
-    # the numerics study (speed-accuracy raw data)
+    # the numerics study (speed-accuracy raw data): grid, step, sweep tolerance
     cases["1d_phi0.04_56cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,56,1"])
     cases["1d_phi0.04_224cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,224,1"])
     cases["1d_phi0.04_dtmax1.25e-4"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=1.25e-4"])
-    cases["1d_phi0.04_dtmax2.5e-4"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=2.5e-4"])
-    # the sweep tolerance: how converged each step must be, against what it costs
-    for tol in ("1e-5", "1e-4"):
-        cases[f"1d_phi0.04_dtmax2.5e-4_sweeptol{tol}"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=2.5e-4",
-                                                               f"numerics.sweep_tolerance={tol}"])
-    # the face means of the kinetic coefficients: the arithmetic one ran this column away at 0.51 s
-    cases["1d_phi0.04_dtmax2.5e-4_arithmetic"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=2.5e-4",
-                                                          "numerics.face_coefficients=arithmetic"])
+    for tol in ("1e-5", "1e-6"):
+        cases[f"1d_phi0.04_sweeptol{tol}"] = ("1d", ["solids_fraction=0.04", f"numerics.sweep_tolerance={tol}"])
     cases["2d_phi0.04_13x56"] = ("2d", ["solids_fraction=0.04", "box.cells=13,56,1"])
+    # the numerics before: arithmetic face coefficients (which ran away at 2.5e-4 s), 1e-4 s, 1e-6
+    old = ["numerics.face_coefficients=arithmetic", "numerics.sweep_tolerance=1e-6"]
+    cases["1d_phi0.04_arithmetic_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", *old])
+    cases["1d_phi0.04_dtmax1e-4_arithmetic_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=1e-4", *old])
+    cases["1d_noncohesive_phi0.04_dtmax1e-4_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", *NON_COHESIVE,
+                                                                    "numerics.dt_max=1e-4",
+                                                                    "numerics.sweep_tolerance=1e-6"])
     # the step controller's rules and the vanishing-phase treatments, like for like
     cases["1d_phi0.04_dtcontrol_target"] = ("1d", ["solids_fraction=0.04", "numerics.dt_control=target"])
     for rule in ("neighbour", "none"):

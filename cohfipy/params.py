@@ -291,6 +291,17 @@ def ignored_by_homogeneous(keys, *, auto: bool) -> list:
     return out
 
 
+#: The largest time step of the field solver's measured safe region [s] (numerics.dt_max's default;
+#: fields.checks warns above it). The numerical stability map (benchmarks/numerical_stability.py):
+#: with upwind convection and steps up to 2.5e-4 s every run on 28 ... 224 cells grew or decayed as
+#: the linear analysis says (within 20 % of max(|s|, 1 s^-1)); longer steps damp the slow waves of
+#: a near-neutral case by more (~0.5 s^-1 per ms of step). Run on to 2 s, the seeded 1-D column at
+#: phi = 0.04 ran away at t = 0.51 s with 2.5e-4 s steps until the kinetic coefficients went onto
+#: the faces as harmonic means (numerics.face_coefficients); since then it runs through 2 s, and
+#: the limit is the map's again (docs/fields.md).
+SAFE_DT = 2.5e-4
+
+
 @dataclass(frozen=True)
 class Numerics:
     """Integrator settings of the homogeneous scene."""
@@ -310,9 +321,8 @@ class Numerics:
     max_rhs_evaluations: int = 200000
     # ---- field scenes (1d/2d/3d); the homogeneous scene ignores these
     dt_initial: float = 1e-5       #: first time step [s]
-    #: largest time step [s]; inside the measured safe region (fields.checks.SAFE_DT): at 2.5e-4 s
-    #: the seeded 1-D column at phi = 0.04 ran away in a dilute cell next to a plug at t = 0.51 s
-    dt_max: float = 1e-4
+    #: largest time step [s]: the edge of the measured safe region (SAFE_DT)
+    dt_max: float = SAFE_DT
     dt_min: float = 1e-9           #: below this a step that does not converge stops the run [s]
     cfl: float = 0.5               #: largest |U| dt / h of a phase on a face where it carries mass [-]
     #: how the sweep count moves dt: "cost" (fewest sweeps per simulated second, MFIX's ADJUSTDT
@@ -331,7 +341,11 @@ class Numerics:
     #: granular energy away (docs/fields.md)
     face_coefficients: str = "harmonic"
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]
-    sweep_tolerance: float = 1e-6  #: every relative residual below this ends a step's sweeps [-]
+    #: every relative residual below this (after at least two sweeps) ends a step's sweeps [-];
+    #: 1e-4 gave the structured 1-D column at phi = 0.04 the time averages of 1e-6 within their
+    #: std in half the wall time, and seeded modes grow as with 1e-6 because the linear solves
+    #: still work to 1e-6 (fields.solvers.LINEAR_SCALE; benchmarks/structured.py, docs/fields.md)
+    sweep_tolerance: float = 1e-4
     #: a step whose sweeps stall (they would not reach sweep_tolerance at their rate) with every
     #: residual below this is accepted and counted; above it, it is retried with half the step [-].
     #: Stalls that no smaller step cures happen in plugs (a face velocity or a closure branch that

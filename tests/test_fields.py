@@ -82,17 +82,25 @@ def _seeded(amplitude, seed=1):
     return classmethod(uniform)
 
 
-def test_particle_volume_and_mixture_momentum_are_conserved(monkeypatch):
+@pytest.mark.parametrize("tolerance", [1e-9, None])
+def test_particle_volume_and_mixture_momentum_are_conserved(monkeypatch, tolerance):
     """A non-uniform 2-D run (3 % random density and temperature): the total particle volume
-    changes only by round-off, and the mixture momentum stays zero, relative to rho_s phi |u|."""
+    changes only by round-off whatever the sweeps' tolerance; the mixture momentum stays zero,
+    relative to rho_s phi |u|, to round-off once the sweeps converge (1e-9), and to the sweep
+    tolerance with the default (1e-4: the Krylov solves and the last pressure correction leave
+    that much; measured 1e-5 of the scale over these 10 ms)."""
     monkeypatch.setattr(field_state.FieldState, "uniform", _seeded(0.03))
-    scene = cf.apply_settings(cf.Scene(), {"box.cells": "6,10,1", "solids_fraction": 0.02, "end_time": 0.01})
+    sets = {"box.cells": "6,10,1", "solids_fraction": 0.02, "end_time": 0.01}
+    if tolerance is not None:
+        sets["numerics.sweep_tolerance"] = tolerance
+    scene = cf.apply_settings(cf.Scene(), sets)
     res = field_run.run(scene, "2d")
     volume = res.series["particle_volume"]
     assert np.max(np.abs(volume - volume[0])) < 1e-12 * volume[0]
     assert res.series["phi_std"][-1] > 1e-3                  # the run really is non-uniform
     scale = 2500.0 * 0.02 * np.max(np.abs(res.series["slip_singlet"]))
-    assert np.max(np.abs(res.series["mixture_momentum"])) < 1e-8 * scale
+    bound = 1e-8 if tolerance is not None else 1.0 * scene.numerics.sweep_tolerance
+    assert np.max(np.abs(res.series["mixture_momentum"])) < bound * scale
 
 
 def test_restart_reproduces_the_uninterrupted_run(tmp_path):

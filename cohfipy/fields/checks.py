@@ -9,19 +9,13 @@ from __future__ import annotations
 import warnings
 
 from ..errors import InputError
+from ..params import SAFE_DT
 from .grid import Grid
 
 #: The safe region of the field solver, measured by the numerical stability map
-#: (benchmarks/numerical_stability.py, README "Where the field solver fails"): with upwind
-#: convection and time steps up to SAFE_DT every run on 28 ... 224 cells grew or decayed as the
-#: linear analysis says (within 20 % of max(|s|, 1 s^-1)); longer steps damp the slow waves of a
-#: near-neutral case by more (the time error grows ~0.5 s^-1 per ms of step). Central convection
-#: follows the analysis while the waves are small and diverges once they turn into plugs.
-#: It was 2.5e-4 s from that map, whose plug runs end at t = 0.4 s. Run on, the seeded 1-D column at
-#: phi = 0.04 ran away at t = 0.51 s with 2.5e-4 s steps (theta 7e6 m^2/s^2 and singlets at 8 m/s
-#: in a dilute cell beside a plug; every step then stalled down to dt_min), with the steps held at
-#: 1e-4 s it ran through 0.8 s without a retry (benchmarks/structured.py; docs/fields.md).
-SAFE_DT = 1e-4            # [s]
+#: (benchmarks/numerical_stability.py, docs/fields.md "Where the field solver fails"): upwind
+#: convection (central follows the analysis while the waves are small and diverges once they turn
+#: into plugs) and steps up to params.SAFE_DT (its one home, with why).
 SAFE_CONVECTION = "upwind"
 
 
@@ -85,9 +79,8 @@ def outside_safe_region(num) -> list[str]:
                    "solver fails')")
     if num.dt_max > SAFE_DT:
         out.append(f"numerics.dt_max = {num.dt_max:g} s: above {SAFE_DT:g} s, the largest step found safe; "
-                   "longer steps damp slow waves by ~0.5 s^-1 per ms of step more than the linear analysis, "
-                   "and at 2.5e-4 s a plug flow ran away in a dilute cell (docs/fields.md, 'Where the field "
-                   "solver fails')")
+                   "longer steps damp slow waves by ~0.5 s^-1 per ms of step more than the linear analysis "
+                   "(docs/fields.md, 'Where the field solver fails')")
     return out
 
 

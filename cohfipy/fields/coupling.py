@@ -29,7 +29,7 @@ import numpy as np
 
 from ..errors import RunError
 from . import context, energy, gas, momentum, population
-from .solvers import LinearSolver
+from .solvers import LINEAR_SCALE, LinearSolver
 from .state import VELOCITY_NAMES, FieldState
 
 TARGET_SWEEPS = 6    # dt_control "target": a step converging in about this many sweeps keeps its time step
@@ -39,6 +39,15 @@ STALL_WINDOW = 5     # sweeps over which a step's convergence rate is judged (fr
 #: what can set the next time step (StepStats.limit; the run adds "frame": shortened to land on an
 #: output time, and "end")
 LIMITS = ("cfl", "sweeps", "dt_max", "dt_min")
+
+
+#: A step is converged after at least this many sweeps: the first sweep's change is the step's
+#: own increment, not the iteration's, so with a tolerance above the increment (a nearly uniform
+#: flow at numerics.sweep_tolerance = 1e-4) one sweep would be accepted. That is a linearly
+#: implicit step with lagged coefficients, and it put the growth of a seeded wave 1-4 % off and
+#: stopped its error falling with the grid (tests/test_fields_wave.py); with two the growth rate
+#: is that of steps converged to 1e-6, within 0.1 % of its error.
+MIN_SWEEPS = 2
 
 
 @dataclass
@@ -101,9 +110,10 @@ class Stepper:
         ctx.alpha = it.fractions(self.physics.v_1)
         u_star = [[None] * g.dim for _ in range(3)]
         d, res_abs, res_scale = None, 0.0, 0.0
+        linear = min(num.sweep_tolerance, LINEAR_SCALE)   # the linear solves' residual scale
         for c in range(g.dim):
             comps, d_c, (r_c, scale_c), _ = momentum.solve(ctx, c, flux, self.solvers["momentum"],
-                                                           tolerance=num.sweep_tolerance, coefficients=c == 0)
+                                                           tolerance=linear, coefficients=c == 0)
             res_abs, res_scale = max(res_abs, r_c), max(res_scale, scale_c)
             for k in range(3):
                 u_star[k][c] = comps[k]
@@ -111,7 +121,7 @@ class Stepper:
         res_m = res_abs / res_scale if res_scale > 0 else 0.0
         face = gas.face_velocities(ctx, u_star, d, it.p)
         u, face, p, res_cont, _ = gas.correct(ctx, u_star, face, d, self.solvers["pressure"],
-                                              relaxation=num.pressure_relaxation, tolerance=num.sweep_tolerance)
+                                              relaxation=num.pressure_relaxation, tolerance=linear)
         speed = _speed(u)
         change_u = max(_change(u[k][c], it.u[k][c], scale=speed) for k in range(3) for c in range(g.dim))
         it.u, it.flux, it.p = u, face, p
@@ -196,7 +206,7 @@ class Stepper:
         for _ in range(num.sweeps):
             worst = self._sweep(it, state, dt, stats)
             stats.sweeps += 1
-            if worst <= num.sweep_tolerance:
+            if worst <= num.sweep_tolerance and stats.sweeps >= MIN_SWEEPS:
                 stats.seconds = time.perf_counter() - start
                 return it, stats
             worst_by_sweep.append(worst)

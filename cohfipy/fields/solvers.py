@@ -40,9 +40,14 @@ DIRECT_LIMIT = 200_000
 #: a 1-D column's 3-phase block (bandwidth 6) 0.37 ms against GMRES's 1.2 ms; the 2-D 13 x 56 plane
 #: (26 for a scalar, 78 for 3 phases) 3.7 ms and 390 ms, far above the Krylov solvers
 BANDED_LIMIT = 16
-#: a linear solve inside a sweep leaves at most this fraction of numerics.sweep_tolerance in the
-#: residual the sweep then judges (the caller passes the matching absolute tolerance)
+#: a linear solve inside a sweep leaves at most this fraction of the residual scale it is given
+#: (the caller passes the matching absolute tolerance)
 FORCING = 0.01
+#: the residual scale of the linear solves [-]: numerics.sweep_tolerance, but never above this.
+#: A Krylov solve's leftover residual is noise in every direction, not a lag of the iteration, and
+#: a seeded 2-D mode at 1e-4 of n_1 grew 25 % too fast with solves left at 0.01 x 1e-4 (its growth
+#: is right with sweeps to 1e-4 and solves to 0.01 x 1e-6: tests/test_stability_fields.py)
+LINEAR_SCALE = 1e-6
 
 
 @dataclass
@@ -270,4 +275,4 @@ class LinearSolver:
         return x, info
 
 
-__all__ = ["LinearSolver", "Banded", "SolveInfo", "METHODS", "FORCING", "BANDED_LIMIT", "small_inverse"]
+__all__ = ["LinearSolver", "Banded", "SolveInfo", "METHODS", "FORCING", "LINEAR_SCALE", "BANDED_LIMIT", "small_inverse"]
