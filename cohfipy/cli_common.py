@@ -1,6 +1,6 @@
 """What every cohfipy command shares: the argument parser with one-line errors, loading a model
 script with its --set settings, negative numbers as option values, and the handler that turns
-whatever ends a command into one line and an exit status (README: exit statuses)."""
+whatever ends a command into one line and an exit status (docs/usage.md: exit statuses)."""
 from __future__ import annotations
 
 import argparse

@@ -26,6 +26,6 @@ class ClosureError(RunError):
         super().__init__(f"closure {kind} '{label}' {problem}")
 
 
-#: exit statuses of the command line (documented in the README)
+#: exit statuses of the command line (documented in docs/usage.md)
 EXIT_OK, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 EXIT_BROKEN_PIPE, EXIT_INTERNAL = 141, 1

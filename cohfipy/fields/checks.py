@@ -75,7 +75,7 @@ def outside_safe_region(num) -> list[str]:
     if num.convection != SAFE_CONVECTION:
         out.append(f"numerics.convection = {num.convection}: outside the field solver's measured safe region "
                    f"({SAFE_CONVECTION}); with central convection every run on 112 and 224 cells stopped at the "
-                   "sweep limit once an unstable case's waves turned into plugs (README, 'Where the field "
+                   "sweep limit once an unstable case's waves turned into plugs (docs/fields.md, 'Where the field "
                    "solver fails')")
     if num.dt_max > SAFE_DT:
         out.append(f"numerics.dt_max = {num.dt_max:g} s: above {SAFE_DT:g} s, the largest step found safe; "
