@@ -10,7 +10,7 @@ import sys
 import warnings
 
 from .errors import (EXIT_BAD_INPUT, EXIT_BROKEN_PIPE, EXIT_INTERNAL, EXIT_INTERRUPTED, EXIT_RUN_FAILED,
-                     InputError, RunError)
+                     EXIT_TERMINATED, InputError, RunError, Terminated)
 
 
 class Parser(argparse.ArgumentParser):
@@ -57,6 +57,7 @@ def guarded(work, prog: str, *, console: bool = False) -> int:
             shown.add(text)
             print(f"{prog}: warning: {text}", file=sys.stderr)
 
+    previous = _raise_on_sigterm()
     try:
         try:
             with warnings.catch_warnings():
@@ -69,6 +70,9 @@ def guarded(work, prog: str, *, console: bool = False) -> int:
         except RunError as exc:
             print(f"{prog}: run failed: {exc}; {_kept()}", file=sys.stderr)
             return EXIT_RUN_FAILED
+        except Terminated:
+            print(f"{prog}: terminated by SIGTERM; {_kept()}", file=sys.stderr)
+            return EXIT_TERMINATED
         except KeyboardInterrupt:
             print(f"{prog}: interrupted; {_kept()}", file=sys.stderr)
             return EXIT_INTERRUPTED
@@ -83,6 +87,7 @@ def guarded(work, prog: str, *, console: bool = False) -> int:
         finally:
             if console:
                 _quiet_exit()
+            _restore_sigterm(previous)
     except BrokenPipeError:
         # the reader went away: stop writing, quietly (Python would complain when flushing at exit)
         try:
@@ -91,8 +96,34 @@ def guarded(work, prog: str, *, console: bool = False) -> int:
         except (OSError, ValueError):
             pass
         return EXIT_BROKEN_PIPE
-    except KeyboardInterrupt:   # a second Ctrl-C while reporting the first
+    except Terminated:          # a second signal while reporting the first
+        return EXIT_TERMINATED
+    except KeyboardInterrupt:
         return EXIT_INTERRUPTED
+
+
+def _raise_on_sigterm():
+    """SIGTERM raises Terminated in the main thread (the previous handler is returned; None where
+    signals cannot be set, e.g. main() called from a thread)."""
+    import signal
+
+    def handler(signum, frame):
+        raise Terminated()
+
+    try:
+        return signal.signal(signal.SIGTERM, handler)
+    except (ValueError, OSError):
+        return None
+
+
+def _restore_sigterm(previous):
+    import signal
+
+    if previous is not None:
+        try:
+            signal.signal(signal.SIGTERM, previous)
+        except (ValueError, OSError):
+            pass
 
 
 def _kept() -> str:

@@ -29,3 +29,10 @@ class ClosureError(RunError):
 #: exit statuses of the command line (documented in docs/usage.md)
 EXIT_OK, EXIT_BAD_INPUT, EXIT_RUN_FAILED, EXIT_INTERRUPTED = 0, 2, 3, 130
 EXIT_BROKEN_PIPE, EXIT_INTERNAL = 141, 1
+EXIT_TERMINATED = 143   # 128 + SIGTERM, what a shell reports for a process SIGTERM ended
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (a batch scheduler's time limit or pre-emption, ``kill``), raised in the main thread
+    so that it ends a run the way Ctrl-C does: a field run keeps a checkpoint of its last good state,
+    a sweep its finished points; the command line then exits with EXIT_TERMINATED."""

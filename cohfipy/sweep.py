@@ -127,7 +127,11 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
 
 
 def _ignore_sigint():
+    """Pool workers leave Ctrl-C (sent to the whole process group by a terminal) to the parent,
+    which stops the pool and keeps the finished points. SIGTERM gets its default back (a forked
+    worker inherits the parent's handler, which raises): the pool's own terminate() sends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 def _run_chunk(args):

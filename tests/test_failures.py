@@ -596,9 +596,11 @@ def test_ctrl_c_during_a_sweep_writes_an_incomplete_record(tmp_path):
     assert [f for f in os.listdir(out) if f.endswith(".part")] == []
 
 
-def test_ctrl_c_with_jobs_returns_promptly_and_keeps_the_finished_points(tmp_path):
-    """With --jobs 2, Ctrl-C terminates the workers at once (a chunk that crawls is not waited
-    for) and writes the finished points."""
+@pytest.mark.parametrize("signame, status, says", [("SIGINT", 130, "interrupted"),
+                                                  ("SIGTERM", 143, "terminated by SIGTERM")])
+def test_ctrl_c_with_jobs_returns_promptly_and_keeps_the_finished_points(tmp_path, signame, status, says):
+    """With --jobs 2, Ctrl-C or SIGTERM (a batch scheduler's time limit) terminates the workers at
+    once (a chunk that crawls is not waited for) and writes the finished points."""
     marker = tmp_path / "started"
     plugin = write(tmp_path, "slow.py", f"""
         import pathlib, time
@@ -619,12 +621,12 @@ def test_ctrl_c_with_jobs_returns_promptly_and_keeps_the_finished_points(tmp_pat
     _wait_for(marker)
     _wait_for(out / "sw.csv")   # the fast point is done and written
     start = time.monotonic()
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
     assert time.monotonic() - start < 10
-    assert proc.returncode == 130
+    assert proc.returncode == status
     lines = err.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("cohfipy: interrupted; kept:") and "sw.json" in lines[0]
+    assert len(lines) == 1 and lines[0].startswith(f"cohfipy: {says}; kept:") and "sw.json" in lines[0]
     doc = json.loads((out / "sw.json").read_text())
     assert doc["interrupted"] is True and doc["finished"] == 1 and [r["gas.mu"] for r in doc["rows"]] == [1.8e-5]
 

@@ -224,9 +224,12 @@ def test_horizontal_round_off_stays_round_off_in_2d():
     assert max(np.max(np.abs(res.state.u[k][0])) for k in range(3)) == horizontal[-1]
 
 
-def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path):
-    """Ctrl-C in a field run: exit 130, one line naming what was kept, among it a checkpoint of
-    the last good state, from which --restart continues."""
+@pytest.mark.parametrize("signame, status, says", [("SIGINT", 130, "interrupted"),
+                                                  ("SIGTERM", 143, "terminated by SIGTERM")])
+def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path, signame, status, says):
+    """Ctrl-C (SIGINT) or a batch scheduler's SIGTERM in a field run: exit 130 / 143, one line
+    naming the signal and what was kept, among it a checkpoint of the last good state, from which
+    --restart continues."""
     import json
     import os
     import signal
@@ -259,12 +262,12 @@ def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path):
     while not marker.exists():
         assert time.monotonic() - start < 60 and proc.poll() is None
         time.sleep(0.01)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(getattr(signal, signame))
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130
+    assert proc.returncode == status
     lines = err.strip().splitlines()
     assert lines[0].startswith("cohfipy: the 1d scene: about ")   # said before the run starts
-    assert len(lines) == 2 and lines[1].startswith("cohfipy: interrupted; kept:") and "checkpoint.npz" in lines[1]
+    assert len(lines) == 2 and lines[1].startswith(f"cohfipy: {says}; kept:") and "checkpoint.npz" in lines[1]
     checkpoint = out / "riser_checkpoint.npz"
     fast.write_text("x")
     resumed = subprocess.run([sys.executable, "-m", "cohfipy.cli", *args[:-3], "--restart", str(checkpoint),
