@@ -129,7 +129,8 @@ def test_a_restart_from_another_scene_is_refused(tmp_path):
     other = dataclasses.replace(scene, solids_fraction=0.02, end_time=0.004)
     with pytest.raises(cf.InputError) as info:
         field_run.run(other, "1d", restart=str(tmp_path / "scene_checkpoint.npz"))
-    assert info.value.parameter == "--restart" and "scene fingerprint" in str(info.value)
+    assert info.value.parameter == "--restart"
+    assert "settings solids_fraction = 0.01 (this run: 0.02)" in str(info.value)     # which setting differs
     with pytest.raises(cf.InputError, match="2d"):
         field_run.run(dataclasses.replace(scene, end_time=0.004), "2d",
                       restart=str(tmp_path / "scene_checkpoint.npz"))

@@ -400,6 +400,10 @@ def checkpoint(tmp_path):
     (lambda m: m.update(scene=output.scene_fingerprint({**SCENE, "solids_fraction": 0.02})),
      "scene fingerprint"),
     (lambda m: m.update(format=99), "is checkpoint format 1; this cohfipy reads format 99"),
+    (lambda m: m.update(cohfipy="0.0.1"), ", this is 0.0.1: a restart must run the code that wrote it"),
+    (lambda m: m.update(settings={**SCENE, "solids_fraction": 0.02},
+                        scene=output.scene_fingerprint({**SCENE, "solids_fraction": 0.02})),
+     "does not match this run: settings solids_fraction = 0.01 (this run: 0.02)"),
 ])
 def test_checkpoint_of_another_run_is_refused(checkpoint, change, words):
     path, state = checkpoint
@@ -414,6 +418,13 @@ def test_scene_fingerprint_sees_values_not_spelling():
     assert output.scene_fingerprint(SCENE) != output.scene_fingerprint({**SCENE, "name": "u"})
 
 
+#: a checkpoint whose state no run could have written: (array, value put into it)
+VALUE_DAMAGE = {"nan n_1": ("state.n_1", np.nan), "negative theta": ("state.theta", -1e-6),
+                "negative n_2": ("state.n_2", -1.0), "negative t": ("state.t", -1.0),
+                "zero dt": ("state.dt", 0.0), "fractional step": ("state.step", 2.5),
+                "inf p": ("state.p", np.inf)}
+
+
 @pytest.mark.parametrize("damage, words", [
     ("missing", "no such file"),
     ("folder", "is a folder"),
@@ -423,6 +434,13 @@ def test_scene_fingerprint_sees_values_not_spelling():
     ("npy", "not a cohfipy checkpoint"),
     ("plain npz", "no checkpoint metadata"),
     ("wrong arrays", "is damaged: arrays n_1"),
+    ("nan n_1", "state.n_1 holds non-finite values"),
+    ("negative theta", "state.theta must be > 0 m^2 s^-2 everywhere"),
+    ("negative n_2", "state.n_2 must be >= 0"),
+    ("negative t", "state.t must be >= 0 s (its smallest value is -1)"),
+    ("zero dt", "state.dt must be > 0 s"),
+    ("fractional step", "state.step must be a whole number"),
+    ("inf p", "state.p holds non-finite values"),
 ])
 def test_what_is_not_a_checkpoint_is_refused(checkpoint, tmp_path, damage, words):
     path, state = checkpoint
@@ -446,6 +464,17 @@ def test_what_is_not_a_checkpoint_is_refused(checkpoint, tmp_path, damage, words
         with np.load(path) as data:
             arrays = {k: data[k] for k in data.files}
         arrays["state.n_1"] = arrays["state.n_1"][:-1]
+        with open(bad, "wb") as fh:
+            np.savez(fh, **arrays)
+    elif damage in VALUE_DAMAGE:
+        with np.load(path) as data:
+            arrays = {k: data[k].copy() for k in data.files}
+        key, value = VALUE_DAMAGE[damage]
+        arrays[key] = np.asarray(arrays[key], dtype=float)
+        if arrays[key].ndim:
+            arrays[key].flat[3] = value
+        else:
+            arrays[key] = np.array(value)
         with open(bad, "wb") as fh:
             np.savez(fh, **arrays)
     assert words in refusal(bad, output.checkpoint_meta(state.grid, SCENE))

@@ -268,7 +268,36 @@ def checkpoint_meta(grid: Grid, scene: dict, extra: dict | None = None) -> dict:
 
     return {"format": CHECKPOINT_FORMAT, "cohfipy": __version__, "kind": grid.kind,
             "cells": list(grid.cells), "box_size": list(grid.box_size),
-            "scene": scene_fingerprint(scene), "extra": dict(extra or {})}
+            "scene": scene_fingerprint(scene), "settings": io._plain(scene), "extra": dict(extra or {})}
+
+
+def _differences(old, new, prefix="") -> list:
+    """The dotted keys whose values differ between two nested scene dicts, with both values."""
+    if isinstance(old, dict) and isinstance(new, dict):
+        out = []
+        for key in sorted(set(old) | set(new), key=str):
+            out += _differences(old.get(key), new.get(key), f"{prefix}{key}.")
+        return out
+    return [] if old == new else [f"{prefix[:-1]} = {old!r} (this run: {new!r})"]
+
+
+def _check_values(state: dict, refuse):
+    """A checkpoint's state must be one a run could have written: finite everywhere, t >= 0,
+    dt > 0, the number densities >= 0 and theta > 0."""
+    for key, value in state.items():
+        if not np.issubdtype(value.dtype, np.number) or np.iscomplexobj(value):
+            refuse(f"is damaged: state.{key} is not real numbers ({value.dtype})")
+        if not np.all(np.isfinite(value)):
+            refuse(f"is damaged: state.{key} holds non-finite values")
+    rules = (("t", lambda v: v >= 0.0, "must be >= 0 s"), ("step", lambda v: v >= 0 and v == np.floor(v),
+             "must be a whole number >= 0"), ("dt", lambda v: v > 0.0, "must be > 0 s"),
+             ("n_1", lambda v: np.all(v >= 0.0), "must be >= 0 m^-3 everywhere"),
+             ("n_2", lambda v: np.all(v >= 0.0), "must be >= 0 m^-3 everywhere"),
+             ("theta", lambda v: np.all(v > 0.0), "must be > 0 m^2 s^-2 everywhere"))
+    for key, ok, allowed in rules:
+        if not ok(state[key]):
+            low = float(np.min(state[key]))
+            refuse(f"is damaged: state.{key} {allowed} (its smallest value is {low:g})")
 
 
 def _pack(value, arrays: dict):
@@ -338,11 +367,18 @@ def read_checkpoint(path: str, expected_meta: dict):
         refuse("is not a cohfipy checkpoint (no checkpoint metadata in it)")
     if meta.get("format") != expected_meta["format"]:
         refuse(f"is checkpoint format {meta.get('format')!r}; this cohfipy reads format {expected_meta['format']}")
+    if meta.get("cohfipy") != expected_meta["cohfipy"]:
+        refuse(f"was written by cohfipy {meta.get('cohfipy')}, this is {expected_meta['cohfipy']}: a restart "
+               "must run the code that wrote it (its numerics and defaults may differ)")
     def shown(key, value):     # a fingerprint's first 12 hex digits tell two scenes apart
         return f"{value[:12]}..." if key == "scene" and isinstance(value, str) else value
 
     wrong = [f"{label} {shown(key, meta.get(key))} (this run: {shown(key, expected_meta[key])})"
              for key, label in _MATCHED if meta.get(key) != expected_meta[key]]
+    if wrong and wrong[-1].startswith("scene fingerprint") and isinstance(meta.get("settings"), dict):
+        changed = _differences(io._plain(meta["settings"]), io._plain(expected_meta["settings"]))
+        if changed:   # say which settings differ rather than two hashes
+            wrong[-1] = "settings " + "; ".join(changed[:5]) + (f"; and {len(changed) - 5} more" if len(changed) > 5 else "")
     if wrong:
         refuse("does not match this run: " + "; ".join(wrong))
     n, d = int(np.prod(meta["cells"])), len(meta["cells"])
@@ -352,6 +388,7 @@ def read_checkpoint(path: str, expected_meta: dict):
     bad = [k for k, s in shapes.items() if state[k] is None or state[k].shape != s]
     if bad:
         refuse(f"is damaged: arrays {', '.join(bad)} missing or not of the grid's shape")
+    _check_values(state, refuse)
     return state, _unpack(meta, data)
 
 
