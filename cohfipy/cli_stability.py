@@ -61,8 +61,12 @@ def run(args) -> int:
         raise InputError("gas", None, "the stability of the riser's uniform state needs a gas phase")
     quiet = args.json == "-"
     json_path = io.check_output_file(args.json, "--json") if args.json not in (None, "-") else args.json
-    out = io.check_output_dir(args.out if args.out is not None else os.path.join("results", f"{scene.name}_stability"),
-                              "--out")
+    from .stability.analysis import check_modes
+
+    check_modes(scene.box)    # before any folder is made
+    # --json - asks for the answer on standard output: no folder unless --out is given too
+    out = None if quiet and args.out is None else io.check_output_dir(
+        args.out if args.out is not None else os.path.join("results", f"{scene.name}_stability"), "--out")
     rep = analyse(scene)
     rep["name"] = scene.name
     if not quiet:
@@ -84,6 +88,8 @@ def run(args) -> int:
                       f"{r['growth_rate_grid']:>10.4g} {r['growth_rate_continuum']:>10.4g} {r['scene_auto']:>12}")
     if json_path:
         io.write_json(document, json_path)
+    if out is None:
+        return 0
     from . import plots
 
     plots.growth_rate_figure(rep, os.path.join(out, f"{scene.name}_growth_rate.png"),
@@ -115,6 +121,8 @@ def stability_map(scene, sweep, out, quiet) -> dict:
             print(f"    {r['solids_fraction']:>9.4g} {r['cohesion.v_a_crit']:>15.4g} {r['growth_rate_grid']:>18.4g} "
                   f"{r['growth_rate_continuum']:>16.4g} {r['scene_auto']:>11}"
                   + ("  (jump: the other branch grows)" if r["stability_warning"] else ""))
+    if out is None:   # --json - alone: the map goes into the JSON only
+        return {"points": grid_rows, "cases": case_rows}
     path = os.path.join(out, f"{sweep.name}_stability_map.png")
     plots.stability_map_figure(grid_rows, case_rows, scene.end_time, scene.numerics.auto_efolds, path,
                                title=f"{sweep.name}: stability of the uniform state on the box")

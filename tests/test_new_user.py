@@ -5,6 +5,7 @@ import os
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 import cohfipy as cf
@@ -55,3 +56,39 @@ def test_box_settings_are_not_ignored_by_auto_whose_analysis_is_on_the_box():
     keys = ["box.cells", "perturbation", "numerics.dt_max", "numerics.auto_efolds", "solids_fraction"]
     assert ignored_by_homogeneous(keys, auto=True) == ["perturbation", "numerics.dt_max"]
     assert ignored_by_homogeneous(keys, auto=False) == ["box.cells", "perturbation", "numerics.dt_max"]
+
+
+@pytest.mark.parametrize("cells", ["1000,1000,1000", "300,300,300", "1000000,1000000,1"])
+def test_a_box_this_machine_cannot_hold_is_refused_before_any_work(cells, tmp_path):
+    """box.cells whose run would need more memory than this machine has available: one line naming
+    box.cells, the cell count, the memory it needs and the most cells that fit, exit 2, nothing
+    made (before, 300^3 allocated 2.6 GB in 20 s and 1e6 x 1e6 ended in a MemoryError)."""
+    import time
+
+    from cohfipy.fields import checks
+
+    n = int(np.prod([int(c) for c in cells.split(",")]))
+    assert checks.memory_needed(n) > checks.memory_available()     # true of any machine of this kind
+    out = tmp_path / "out"
+    start = time.monotonic()
+    proc = subprocess.run([sys.executable, "-m", "cohfipy", "run", RISER, "--scene", "3d", "--set",
+                           f"box.cells={cells}", "--out", str(out)], capture_output=True, text=True, timeout=60)
+    code, err = proc.returncode, proc.stderr
+    assert time.monotonic() - start < 10 and code == 2 and not out.exists()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"cohfipy: error: box.cells = '{cells}': makes {n:,} cells")
+    assert "available, enough for about" in lines[0]
+
+
+def test_stability_with_json_to_stdout_writes_nothing_else(tmp_path):
+    """``cohfipy stability MODEL --json -`` answers on standard output and makes no results/ folder
+    in the current one (it used to); a grid with more modes than the scan takes is refused."""
+    proc = subprocess.run([sys.executable, "-m", "cohfipy", "stability", RISER, "--json", "-"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["scene"] in ("homogeneous", "1d", "2d", "3d")
+    assert os.listdir(tmp_path) == []
+    proc = subprocess.run([sys.executable, "-m", "cohfipy", "stability", RISER, "--set", "box.cells=1000000,1000000,1",
+                           "--json", "-"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2 and proc.stdout == "" and os.listdir(tmp_path) == []
+    assert proc.stderr.startswith("cohfipy: error: box.cells = '1000000,1000000,1': gives 249,999,000,001 oblique modes")

@@ -6,6 +6,7 @@ without importing the solvers (pyamg, FiPy) for a run that ends homogeneous.
 """
 from __future__ import annotations
 
+import os
 import warnings
 
 from ..errors import InputError
@@ -27,6 +28,12 @@ def check(scene, kind: str, *, warn=True) -> Grid:
     if scene.gas is None:
         raise InputError("gas", None, "field scenes need a gas phase; a gas-free scene runs homogeneous only")
     grid = Grid.of(scene.box, kind)
+    need, have = memory_needed(grid.n), memory_available()
+    if have is not None and need > have:
+        most = int(max(have - BASE_BYTES, 0) / BYTES_PER_CELL)
+        raise InputError("box.cells", ",".join(map(str, scene.box.cells)),
+                         f"makes {grid.n:,} cells of {kind}, which need about {_bytes(need)}; this machine has "
+                         f"{_bytes(have)} available, enough for about {most:,} cells")
     num = scene.numerics
     if num.dt_initial > scene.end_time:
         raise InputError("numerics.dt_initial", num.dt_initial, f"must not exceed end_time = {scene.end_time:g} s")
@@ -37,6 +44,42 @@ def check(scene, kind: str, *, warn=True) -> Grid:
     for warning in outside_safe_region(num) if warn else ():
         warnings.warn(warning, stacklevel=2)
     return grid
+
+
+#: memory of a field run [bytes]: BASE_BYTES (Python, numpy, scipy, FiPy, the closures) plus
+#: BYTES_PER_CELL a cell (the state, its copies for the sweep and the old level, the closures'
+#: arrays, the sparse systems). Peak memory measured by benchmarks/structured.py and fields.py:
+#: ~150 MB for a 112-cell column and 393 MB for the 25 x 112 x 25 box (~4.2 kB a cell); the
+#: per-cell figure carries a margin of 1.5
+BASE_BYTES = 150e6
+BYTES_PER_CELL = 6.5e3
+
+
+def memory_needed(cells: int) -> float:
+    """About how many bytes a field run on ``cells`` cells needs."""
+    return BASE_BYTES + BYTES_PER_CELL * float(cells)
+
+
+def memory_available():
+    """Bytes this machine can give a run now (Linux's MemAvailable), None where it cannot tell."""
+    try:
+        with open("/proc/meminfo") as fh:
+            for line in fh:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def _bytes(value: float) -> str:
+    for unit, scale in (("PB", 1e15), ("TB", 1e12), ("GB", 1e9)):
+        if value >= scale:
+            return f"{value / scale:.3g} {unit}"
+    return f"{value / 1e6:.0f} MB"
 
 
 #: per-step wall time [s] of a structured run on this kind of machine (2 cores), per scene kind:
@@ -84,4 +127,4 @@ def outside_safe_region(num) -> list[str]:
     return out
 
 
-__all__ = ["SAFE_CONVECTION", "SAFE_DT", "STEP_COST", "check", "duration", "estimate", "outside_safe_region"]
+__all__ = ["BASE_BYTES", "BYTES_PER_CELL", "memory_available", "memory_needed", "SAFE_CONVECTION", "SAFE_DT", "STEP_COST", "check", "duration", "estimate", "outside_safe_region"]

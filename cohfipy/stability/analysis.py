@@ -96,8 +96,26 @@ def mechanism(scene, base, box, family, basis) -> dict:
     return {"family": family, "growth_rate": rates, "verdict": verdict}
 
 
+#: the most oblique modes (i, j) of a grid the analysis scans: (NX/2)(NY/2) of them, each an
+#: eigenproblem of a few microseconds' worth, so a 2000 x 2000 grid takes a minute; beyond it the
+#: scan would take hours and its mode list gigabytes
+MAX_MODES = 1_000_000
+
+
+def check_modes(box):
+    """Refuse (InputError, exit 2) a box whose grid has more admissible modes than MAX_MODES."""
+    from ..errors import InputError
+
+    modes = ((int(box.cells[0]) - 1) // 2) * ((int(box.cells[1]) - 1) // 2)
+    if modes > MAX_MODES:
+        raise InputError("box.cells", ",".join(map(str, box.cells)),
+                         f"gives {modes:,} oblique modes to scan; the stability analysis takes up to "
+                         f"{MAX_MODES:,} (NX x NY up to about 2000 x 2000)")
+
+
 def analyse(scene, *, with_mechanism: bool = True) -> dict:
     """The stability report of ``scene`` (JSON-ready; units in the key names' docs of docs/stability.md)."""
+    check_modes(scene.box)
     box, end_time = scene.box, scene.end_time
     num = scene.numerics
     out_sides = []
