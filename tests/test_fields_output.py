@@ -478,3 +478,30 @@ def test_what_is_not_a_checkpoint_is_refused(checkpoint, tmp_path, damage, words
         with open(bad, "wb") as fh:
             np.savez(fh, **arrays)
     assert words in refusal(bad, output.checkpoint_meta(state.grid, SCENE))
+
+
+def test_the_usage_page_opens_both_series(tmp_path):
+    """The Python block of docs/usage.md ("Opening the frames"), run as written on a real run's
+    --out folder: meshio's TimeSeriesReader reads every XDMF frame and meshio.read every VTU the PVD
+    lists, at the same times and with the same phi."""
+    import re
+
+    from cohfipy.cli import main
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    out = tmp_path / "results" / "r1d"
+    assert main(["run", os.path.join(root, "models", "riser.py"), "--scene", "1d", "--set", "box.cells=8",
+                 "--set", "end_time=0.002", "--set", "numerics.frames=2", "--out", str(out), "--no-progress"]) == 0
+    page = open(os.path.join(root, "docs", "usage.md")).read()
+    block = re.search(r"\*\*Opening the frames\.\*\*.*?```python\n(.*?)```", page, re.S).group(1)
+    scope = {}
+    here = os.getcwd()
+    os.chdir(tmp_path)            # the block's folder is relative, as a user's would be
+    try:
+        exec(compile(block, "docs/usage.md", "exec"), scope)
+    finally:
+        os.chdir(here)
+    assert os.getcwd() == here
+    assert [round(t, 12) for t, _, _ in scope["xdmf"]] == [round(t, 12) for t, _ in scope["pvd"]] == [0.0, 0.001, 0.002]
+    np.testing.assert_array_equal(scope["phi"], scope["pvd"][-1][1].cell_data["phi"][0])
+    assert scope["phi"].shape == (8,) and np.all(scope["phi"] > 0)
