@@ -12,6 +12,7 @@ import csv
 import json
 import math
 import os
+import stat
 import sys
 import tempfile
 
@@ -89,8 +90,18 @@ def check_output_file(path: str, parameter: str) -> str:
         raise InputError(parameter, path, f"cannot create its folder ({exc.strerror})") from None
     if os.path.exists(path) and not os.access(path, os.W_OK):
         raise InputError(parameter, path, "is not writable")
-    _probe(folder, parameter, path)
+    if not _written_through(path):   # a FIFO, a device or a symlink is written as it is, in place
+        _probe(folder, parameter, path)
     return path
+
+
+def _written_through(path: str) -> bool:
+    """True for an existing path that is not a regular file (a symlink, a FIFO, a device such as
+    /dev/stdout): it is opened and written, never replaced by a renamed temporary file."""
+    try:
+        return not stat.S_ISREG(os.lstat(path).st_mode)
+    except OSError:
+        return False
 
 
 def _plain(value):
@@ -116,9 +127,18 @@ def _umask() -> int:
 def atomic_write(path: str, write, *, binary=False) -> None:
     """Call ``write(stream)`` on a temporary file beside ``path``, then rename it into place. The
     file gets the permissions of any new file (0666 less the umask; mkstemp's are 0600), and a
-    failed write is a :class:`~cohfipy.errors.RunError` naming it (exit 3)."""
+    failed write is a :class:`~cohfipy.errors.RunError` naming it (exit 3). A path that exists and
+    is not a regular file (a symlink, a FIFO, /dev/stdout) is written through, in place."""
     from .errors import RunError
 
+    if _written_through(path):
+        try:
+            with open(path, "wb" if binary else "w", newline=None if binary else "") as stream:
+                write(stream)
+        except OSError as exc:
+            raise RunError(f"cannot write {path} ({exc.strerror or exc})") from None
+        record_written(path)
+        return
     folder = os.path.dirname(os.path.abspath(path))
     try:
         os.makedirs(folder, exist_ok=True)

@@ -638,3 +638,48 @@ def test_reader_going_away_is_quiet(tmp_path):
     proc.stdout.close()
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 141 and err == ""
+
+
+QUICK = ["--scene", "homogeneous", "--set", "end_time=0.05"]
+
+
+def test_json_to_a_symlink_writes_its_target_and_keeps_the_link(tmp_path):
+    """--json LINK: the link stays a link and its target gets the JSON (it was replaced by a
+    regular file)."""
+    target, link = tmp_path / "target.json", tmp_path / "link.json"
+    target.write_text("old")
+    link.symlink_to(target)
+    assert main(["run", RISER, *QUICK, "--json", str(link)]) == 0
+    assert link.is_symlink() and os.readlink(link) == str(target)
+    assert json.loads(target.read_text())["scene"] == "homogeneous"
+
+
+def test_json_to_a_fifo_is_written_through(tmp_path):
+    """--json FIFO: a reader on the FIFO gets the JSON, and the FIFO stays a FIFO."""
+    import stat
+    import threading
+
+    fifo = tmp_path / "pipe"
+    os.mkfifo(fifo)
+    got = {}
+
+    def reader():
+        with open(fifo) as fh:
+            got["text"] = fh.read()
+
+    thread = threading.Thread(target=reader, daemon=True)
+    thread.start()
+    assert main(["run", RISER, *QUICK, "--json", str(fifo)]) == 0
+    thread.join(timeout=30)
+    assert json.loads(got["text"])["scene"] == "homogeneous"
+    assert stat.S_ISFIFO(os.lstat(fifo).st_mode) and os.listdir(tmp_path) == ["pipe"]
+
+
+@pytest.mark.skipif(not os.path.exists("/dev/full"), reason="needs Linux's /dev/full")
+def test_json_to_a_full_device_is_one_line_and_exit_3_and_the_device_stays(capsys):
+    before = os.stat("/dev/full")
+    assert main(["run", RISER, *QUICK, "--json", "/dev/full"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["cohfipy: run failed: cannot write /dev/full (No space left on device); nothing written"]
+    after = os.stat("/dev/full")
+    assert (after.st_mode, after.st_rdev) == (before.st_mode, before.st_rdev)
