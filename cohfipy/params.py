@@ -380,6 +380,8 @@ class Numerics:
         _check(self, "numerics.", "dt_initial", 0.0, 1.0, unit="s", low_open=True)
         _check(self, "numerics.", "dt_max", 0.0, 1.0, unit="s", low_open=True)
         _check(self, "numerics.", "dt_min", 0.0, 1.0, unit="s", low_open=True)
+        if self.dt_min > self.dt_max:
+            raise InputError("numerics.dt_min", self.dt_min, f"must not exceed numerics.dt_max = {self.dt_max:g} s")
         if not self.dt_min <= self.dt_initial <= self.dt_max:
             raise InputError("numerics.dt_initial", self.dt_initial,
                              f"must lie in [numerics.dt_min, numerics.dt_max] = [{self.dt_min:g}, {self.dt_max:g}] s")

@@ -385,3 +385,10 @@ def test_the_plug_column_that_ran_away_keeps_going():
     assert np.max(end.theta) < slip**2
     gas = np.max(np.abs(end.u[2]))
     assert np.max(np.abs(end.u[0])) < slip + gas and np.max(np.abs(end.u[1])) < slip + gas
+
+
+def test_dt_min_above_dt_max_blames_dt_min():
+    """dt_min > dt_max is the two caps' own conflict, not dt_initial's (the message used to blame it)."""
+    with pytest.raises(cf.InputError) as info:
+        cf.apply_settings(cf.Scene(), {"numerics.dt_min": 1e-3, "numerics.dt_max": 1e-4})
+    assert info.value.parameter == "numerics.dt_min" and "numerics.dt_max = 0.0001 s" in str(info.value)
