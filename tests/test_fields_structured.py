@@ -392,3 +392,20 @@ def test_dt_min_above_dt_max_blames_dt_min():
     with pytest.raises(cf.InputError) as info:
         cf.apply_settings(cf.Scene(), {"numerics.dt_min": 1e-3, "numerics.dt_max": 1e-4})
     assert info.value.parameter == "numerics.dt_min" and "numerics.dt_max = 0.0001 s" in str(info.value)
+
+
+def test_a_massless_phase_chattering_between_sweeps_does_not_hold_a_step():
+    """The sweep's velocity change counts a phase only where it carries mass, like the CFL limit:
+    a doublet velocity that jumps by 1 m/s where phi_2 = 1e-9 does not count, the same jump where
+    phi_2 = 1e-3 does, and so does any change of the gas."""
+    n = 6
+    alpha = (np.full(n, 0.01), np.array([1e-3, 1e-3, 1e-9, 1e-9, 1e-3, 1e-3]), np.full(n, 0.99))
+    old = [[np.full(n, 0.1)], [np.full(n, 0.1)], [np.full(n, 0.3)]]
+    new = [[c.copy() for c in uk] for uk in old]
+    new[1][0][2] += 1.0                                   # where the doublets are (next to) absent
+    assert coupling.velocity_change(new, old, alpha, 1e-6) == 0.0
+    new[1][0][4] += 0.03                                  # where they carry mass: relative to 0.3 m/s
+    assert coupling.velocity_change(new, old, alpha, 1e-6) == pytest.approx(0.1, rel=1e-12)
+    gas = [[c.copy() for c in uk] for uk in old]
+    gas[2][0][2] += 0.003
+    assert coupling.velocity_change(gas, old, alpha, 1e-6) == pytest.approx(0.003 / 0.303, rel=1e-12)  # of the new max

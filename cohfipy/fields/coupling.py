@@ -122,8 +122,7 @@ class Stepper:
         face = gas.face_velocities(ctx, u_star, d, it.p)
         u, face, p, res_cont, _ = gas.correct(ctx, u_star, face, d, self.solvers["pressure"],
                                               relaxation=num.pressure_relaxation, tolerance=linear)
-        speed = _speed(u)
-        change_u = max(_change(u[k][c], it.u[k][c], scale=speed) for k in range(3) for c in range(g.dim))
+        change_u = velocity_change(u, it.u, ctx.alpha, num.residual_fraction)
         it.u, it.flux, it.p = u, face, p
         theta, clip_t, res_e, _ = energy.solve(ctx, face, self.solvers["energy"],
                                                stress_work=self.options.stress_work)
@@ -180,7 +179,7 @@ class Stepper:
         face = [[face[k][a] - g.face_average(d[k], a) * g.face_gradient(p_corr, a) for a in range(g.dim)]
                 for k in range(3)]
         u = [[u_star[k][c] - d[k] * g.cell_gradient(p_corr, c) for c in range(g.dim)] for k in range(3)]
-        change_u = max(_change(u[k][c], it.u[k][c], scale=_speed(u)) for k in range(3) for c in range(g.dim))
+        change_u = velocity_change(u, it.u, ctx.alpha, self.numerics.residual_fraction)
         p = it.p + self.numerics.pressure_relaxation * p_corr
         it.u, it.flux, it.p = u, face, p - np.mean(p)
         theta = fipy_terms.solve_energy(dec, ctx, face, stress_work=self.options.stress_work, solver=self.fipy_solver)
@@ -335,8 +334,17 @@ def _change(new, old, *, scale=None):
     return float(np.max(np.abs(new - old)) / scale)
 
 
-def _speed(u):
-    return max(float(np.max(np.abs(c))) for uk in u for c in uk) + 1e-12
+def velocity_change(new, old, alpha, residual_fraction) -> float:
+    """The largest change of a velocity over a sweep, relative to the largest speed [-], counted
+    only where the phase carries mass (the gas everywhere; a solid where its fraction is at least
+    numerics.residual_fraction), like the CFL limit: a phase with next to nothing in a cell can
+    chatter there between sweeps without moving anything, and that chatter stalled the steps of
+    the structured 2-D plane at phi = 0.01 (velocity_change 1e-3 to 4e-2, retried down to 1e-5 s)."""
+    carries = [alpha[0] >= residual_fraction, alpha[1] >= residual_fraction, np.ones_like(alpha[2], dtype=bool)]
+    speed = max(float(np.max(np.abs(c[carries[k]]), initial=0.0)) for k, uk in enumerate(new) for c in uk) + 1e-12
+    change = max(float(np.max(np.abs(n - o)[carries[k]], initial=0.0))
+                 for k, (nk, ok) in enumerate(zip(new, old)) for n, o in zip(nk, ok))
+    return change / speed
 
 
 __all__ = ["Stepper", "StepStats", "NotConverged", "LIMITS"]
