@@ -104,12 +104,6 @@ def koch_hill_benyahia(phi, phi_i, slip, d_i, rho_g, mu_g):
 koch_hill_benyahia.phi_jumps = (0.01,)
 
 
-def _wen_yu_cd(re):
-    """Schiller-Naumann drag coefficient with the Newton plateau C_d = 0.44 above Re = 1000."""
-    re = maximum(re, 1e-300)
-    return np.where(real(re) < 1000.0, 24.0 / re * (1.0 + 0.15 * re**0.687), 0.44)
-
-
 def _wen_yu(phi, phi_i, slip, d_i, rho_g, mu_g):
     eps_g = 1.0 - phi
     re = eps_g * rho_g * cabs(slip) * d_i / mu_g

@@ -59,10 +59,6 @@ class Grid:
         """Cell volume [m^3]: the box volume over the cell count (the unresolved sizes included)."""
         return float(np.prod(self.box_size)) / self.n
 
-    @property
-    def box_volume(self) -> float:
-        return float(np.prod(self.box_size))
-
     def area(self, a: int) -> float:
         """Area of the faces normal to resolved axis ``a`` [m^2]."""
         return self.areas[a]
@@ -145,10 +141,6 @@ class Grid:
         """The convected face value of a cell field: upwind of ``velocity`` or (``central``) the
         face average (numerics.convection)."""
         return self.upwind(q, velocity, a) if scheme == "upwind" else self.face_average(q, a)
-
-    def mean(self, q):
-        """Box average of a cell field (uniform cells)."""
-        return float(np.mean(q))
 
     # ------------------------------------------------------------------ FiPy
     def fipy_mesh(self):

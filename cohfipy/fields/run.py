@@ -155,7 +155,7 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
                 new, stats = stepper.advance(state)
             except RunError as exc:
                 if writer is not None:
-                    _checkpoint(writer, last_good, scene, kind, grid, series)
+                    writer.checkpoint(last_good, series)
                 raise RunError(f"{kind} run '{scene.name}' stopped at t = {state.t:.6g} s (step {state.step}): "
                                f"{exc}") from None
             taken = state.dt
@@ -179,18 +179,18 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
                 next_frame += 1
             if writer is not None:
                 if state.step % num.checkpoint_every == 0:
-                    _checkpoint(writer, state, scene, kind, grid, series)
+                    writer.checkpoint(state, series)
     except KeyboardInterrupt:
         if writer is not None:
-            _checkpoint(writer, last_good, scene, kind, grid, series)
+            writer.checkpoint(last_good, series)
         raise
     finally:
         blas.unregister()
         if bar is not None:
             bar.close()
     if writer is not None:
-        _checkpoint(writer, state, scene, kind, grid, series)
-        writer.close()
+        writer.checkpoint(state, series)
+    totals["lu_fallbacks"] = sum(s.fallbacks for s in stepper.solvers.values())
     last = box_averages(state, physics, scene)
     t = np.asarray(series["time"])
     arrays = {k: np.asarray(v, dtype=float) for k, v in series.items() if k != "time"}
@@ -212,7 +212,8 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
     if physics.cohesion.hamaker is not None:
         rep["hamaker"] = physics.cohesion.hamaker
     stats = dict(totals, wall_time=wall, steps=state.step, time_step=rep["time_step"], solvers={
-        name: dict(method=s.method, solves=s.solves, iterations=s.total_iterations, preconditioner_builds=s.builds)
+        name: dict(method=s.method, solves=s.solves, iterations=s.total_iterations, preconditioner_builds=s.builds,
+                   lu_fallbacks=s.fallbacks)
         for name, s in stepper.solvers.items()})
     return FieldResult(scene, kind, grid, t, arrays, rep, stats, state)
 
@@ -289,14 +290,6 @@ class Writer:
         extra = dict(series={k: np.asarray(v, dtype=float) for k, v in series.items()})
         self.output.write_checkpoint(self.path, state, self.output.checkpoint_meta(self.grid, self.scene_key, extra))
 
-    def close(self):
-        pass
-
-
-def _checkpoint(writer, state, scene, kind, grid, series):
-    writer.checkpoint(state, series)
-
-
 def _notes(summary, last, totals) -> list:
     notes = []
     if not summary["steady"]:
@@ -308,6 +301,9 @@ def _notes(summary, last, totals) -> list:
     if totals["clipped_n"] or totals["clipped_theta"]:
         notes.append(f"clipping: {totals['clipped_n']} cell values of n below 0 and {totals['clipped_theta']} of "
                      "theta below its floor were raised (solver round-off)")
+    if totals.get("lu_fallbacks"):
+        notes.append(f"{totals['lu_fallbacks']} linear solves did not converge in their Krylov method and were "
+                     "answered by a sparse LU (stats.solvers says which)")
     return notes
 
 

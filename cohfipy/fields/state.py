@@ -8,7 +8,7 @@ face velocity that carries its volume fraction). ``p`` is the periodic part of t
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -32,7 +32,6 @@ class FieldState:
     theta: np.ndarray            # granular temperature [m^2 s^-2]
     p: np.ndarray                # periodic gas pressure [Pa]
     flux: list                   # flux[k][a]: phase k's face velocity on axis-a faces [m s^-1]
-    counters: dict = field(default_factory=dict)   # clipping counts, sweep totals, ...
 
     @classmethod
     def uniform(cls, grid: Grid, *, n_1, theta, dt, perturbation=0.0, seed=0) -> "FieldState":
@@ -47,7 +46,7 @@ class FieldState:
             singlets = singlets * (1.0 + perturbation * (noise - noise.mean()))
         return cls(grid, 0.0, 0, float(dt), singlets, np.zeros(n),
                    zeros, np.full(n, float(theta)), np.zeros(n),
-                   [[np.zeros(n) for _ in range(d)] for _ in PHASES], {})
+                   [[np.zeros(n) for _ in range(d)] for _ in PHASES])
 
     @classmethod
     def steady(cls, grid: Grid, base, *, dt, perturbation=0.0, seed=0) -> "FieldState":
@@ -87,7 +86,7 @@ class FieldState:
     def copy(self) -> "FieldState":
         return FieldState(self.grid, self.t, self.step, self.dt, self.n_1.copy(), self.n_2.copy(),
                           [[c.copy() for c in uk] for uk in self.u], self.theta.copy(), self.p.copy(),
-                          [[f.copy() for f in fk] for fk in self.flux], dict(self.counters))
+                          [[f.copy() for f in fk] for fk in self.flux])
 
     # ------------------------------------------------------------------ derived fields
     def fractions(self, v_1: float):
@@ -109,7 +108,7 @@ class FieldState:
         return cls(grid, float(data["t"]), int(data["step"]), float(data["dt"]),
                    np.array(data["n_1"], dtype=float), np.array(data["n_2"], dtype=float),
                    [[np.array(c) for c in uk] for uk in u], np.array(data["theta"], dtype=float),
-                   np.array(data["p"], dtype=float), [[np.array(f) for f in fk] for fk in flux], {})
+                   np.array(data["p"], dtype=float), [[np.array(f) for f in fk] for fk in flux])
 
 
 __all__ = ["FieldState", "PHASES", "VELOCITY_NAMES"]
