@@ -505,3 +505,66 @@ def test_the_usage_page_opens_both_series(tmp_path):
     assert [round(t, 12) for t, _, _ in scope["xdmf"]] == [round(t, 12) for t, _ in scope["pvd"]] == [0.0, 0.001, 0.002]
     np.testing.assert_array_equal(scope["phi"], scope["pvd"][-1][1].cell_data["phi"][0])
     assert scope["phi"].shape == (8,) and np.all(scope["phi"] > 0)
+
+
+def _run_into(out, end_time, frames, *, restart=None, kind="1d"):
+    import cohfipy as cf
+    from cohfipy.fields import run as field_run
+
+    scene = cf.apply_settings(cf.Scene(), {"box.cells": "1,4,1", "end_time": end_time, "numerics.frames": frames})
+    return field_run.run(scene, kind, out=str(out), restart=restart)
+
+
+def _series_times(out):
+    pvd = [t for t, _ in output.read_pvd(str(out / "scene.pvd"))]
+    xdmf = [t for t, _ in output.read_xdmf(str(out / "scene.xdmf"))[2]]
+    vtu = sorted(f for f in os.listdir(out) if f.endswith(".vtu"))
+    return pvd, xdmf, vtu
+
+
+def test_a_restarted_series_is_whole(tmp_path):
+    """Restarted into its own --out with another end_time (so other frame times), a run keeps the
+    frames written up to its checkpoint in the PVD and the XDMF, and numbers its own after them
+    (the PVD used to lose the frames between, the XDMF everything before the restart)."""
+    out = tmp_path / "out"
+    _run_into(out, 0.002, 4)
+    _run_into(out, 0.004, 4, restart=str(out / "scene_checkpoint.npz"))
+    pvd, xdmf, vtu = _series_times(out)
+    expected = [0.0, 0.0005, 0.001, 0.0015, 0.002, 0.003, 0.004]
+    np.testing.assert_allclose(pvd, expected, rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(xdmf, expected, rtol=1e-9, atol=1e-15)
+    assert vtu == [f"scene_{i:05d}.vtu" for i in range(7)]
+
+
+def test_a_fresh_run_into_a_used_folder_leaves_no_stale_frames(tmp_path):
+    out = tmp_path / "out"
+    _run_into(out, 0.002, 4)
+    (out / "notes.txt").write_text("mine")         # not ours: left alone
+    _run_into(out, 0.002, 2)
+    pvd, xdmf, vtu = _series_times(out)
+    np.testing.assert_allclose(pvd, [0.0, 0.001, 0.002], rtol=1e-9, atol=1e-15)
+    np.testing.assert_allclose(xdmf, pvd, rtol=1e-9, atol=1e-15)
+    assert vtu == [f"scene_{i:05d}.vtu" for i in range(3)] and (out / "notes.txt").read_text() == "mine"
+    assert not (out / "scene.lock").exists()
+
+
+def test_a_folder_in_use_by_another_run_is_refused(tmp_path):
+    """A second run into an --out another live run holds is refused (one line, --out, exit 2 from
+    the command line) instead of interleaving frames; a lock left by a run that is gone is taken over."""
+    import subprocess
+
+    import cohfipy as cf
+
+    out = tmp_path / "out"
+    out.mkdir()
+    holder = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        (out / "scene.lock").write_text(f"{holder.pid}\n")
+        with pytest.raises(cf.InputError) as info:
+            _run_into(out, 0.001, 1)
+        assert info.value.parameter == "--out" and f"in use by another run (process {holder.pid}" in str(info.value)
+    finally:
+        holder.kill()
+        holder.wait()
+    _run_into(out, 0.001, 1)                      # its holder is gone: taken over
+    assert not (out / "scene.lock").exists() and (out / "scene.pvd").exists()

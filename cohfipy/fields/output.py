@@ -140,6 +140,104 @@ def write_units(directory: str, name: str) -> str:
 
 # ---------------------------------------------------------------------------------- VTU + PVD
 _FRAME_FILE = re.compile(r"_(\d+)\.vtu$")
+#: the files of a series this package names (NAME_<5 digits>.vtu, NAME_xdmf_<5 digits>.bin)
+_VTU_FILE = r"^{name}_(\d{{5}})\.vtu$"
+_XDMF_SIDE_FILE = r"^{name}_xdmf_(\d{{5}})\.bin$"
+
+
+def _remove(directory: str, pattern: str, name: str, *, first: int = 0) -> int:
+    """Remove the files of ``directory`` that this package named by ``pattern`` for ``name`` with
+    an index >= ``first`` (stale frames of an earlier run); returns how many."""
+    rx = re.compile(pattern.format(name=re.escape(name)))
+    gone = 0
+    for entry in os.listdir(directory) if os.path.isdir(directory) else ():
+        m = rx.match(entry)
+        if m and int(m.group(1)) >= first:
+            try:
+                os.unlink(os.path.join(directory, entry))
+                gone += 1
+            except FileNotFoundError:
+                pass
+    return gone
+
+
+def keep_frames(directory: str, name: str, until: float) -> int:
+    """A restart at time ``until`` [s]: cut ``DIR/NAME.pvd`` to its frames at or before it and
+    return the index the next frame takes (after the last kept one; 0 without a PVD)."""
+    pvd = os.path.join(directory, f"{name}.pvd")
+    if not os.path.exists(pvd):
+        return 0
+    try:
+        entries = read_pvd(pvd)
+    except (ET.ParseError, TypeError, ValueError) as exc:
+        raise RunError(f"cannot extend {pvd}: not a readable PVD collection ({exc})") from None
+    rx = re.compile(_VTU_FILE.format(name=re.escape(name)))
+    kept = [(t, f) for t, f in entries if t <= until * (1 + 1e-12) and rx.match(f)]
+    _write_pvd(pvd, kept)
+    return max((int(rx.match(f).group(1)) for _, f in kept), default=-1) + 1
+
+
+def clear_frames(directory: str, name: str, *, first: int = 0) -> None:
+    """Before a run writes frames from ``first`` on: drop the VTU frames of an earlier run into this
+    folder from that index on (a fresh run, ``first`` = 0, also drops its PVD), so that no stale
+    frame sits beside the new collection. Only files of this package's naming are touched."""
+    _remove(directory, _VTU_FILE, name, first=first)
+    if first == 0:
+        for suffix in (".pvd",):
+            try:
+                os.unlink(os.path.join(directory, name + suffix))
+            except FileNotFoundError:
+                pass
+
+
+class OutLock:
+    """``DIR/NAME.lock`` holding this process's id while a run writes into DIR: a second run into
+    the same folder and name is refused (InputError, --out) instead of interleaving its frames with
+    the first's. A lock whose process is gone (a run killed with SIGKILL) is taken over."""
+
+    def __init__(self, directory: str, name: str):
+        self.path = os.path.join(directory, f"{name}.lock")
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                holder = self._holder()
+                if holder is not None and _alive(holder):
+                    raise InputError("--out", directory, f"is in use by another run (process {holder}, "
+                                                         f"{self.path}); give another folder") from None
+                try:
+                    os.unlink(self.path)       # stale: its run is gone
+                except FileNotFoundError:
+                    pass
+                continue
+            with os.fdopen(fd, "w") as fh:
+                fh.write(f"{os.getpid()}\n")
+            return
+        raise InputError("--out", directory, f"cannot take {self.path}")
+
+    def _holder(self):
+        try:
+            with open(self.path) as fh:
+                return int(fh.read().split()[0])
+        except (OSError, ValueError, IndexError):
+            return None
+
+    def release(self) -> None:
+        if self._holder() == os.getpid():
+            try:
+                os.unlink(self.path)
+            except FileNotFoundError:
+                pass
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # someone else's process: alive
+        return True
+    return True
 
 
 def read_pvd(path: str) -> list:
@@ -212,11 +310,26 @@ class XdmfSeries:
     complete after every frame (no close needed). A new series replaces an older one of that name.
     """
 
-    def __init__(self, directory: str, name: str, grid: Grid):
+    def __init__(self, directory: str, name: str, grid: Grid, *, keep_before=None):
+        """``keep_before`` [s]: a restart's time; the frames of an existing series up to it are
+        carried into the new one (read first, then written again), so a restarted series is whole."""
         self.path = os.path.abspath(os.path.join(directory, f"{name}.xdmf"))
         self.grid = grid
+        kept = []
+        if keep_before is not None and os.path.exists(self.path):
+            try:
+                kept = [(t, data) for t, data in read_xdmf(self.path)[2] if t <= keep_before * (1 + 1e-12)]
+            except Exception as exc:   # noqa: BLE001 - meshio raises many kinds for a damaged series
+                raise RunError(f"cannot extend {self.path}: not a readable XDMF series "
+                               f"({' '.join(str(exc).split()) or type(exc).__name__})") from None
+        _remove(directory, _XDMF_SIDE_FILE, name)     # every side file is written again below
         self._writer = _xdmf_writer_class()(self.path, data_format="Binary")
         self._writer.write_points_cells(*box_mesh(grid))
+        for t, data in kept:
+            self._writer.write_data(t, cell_data=data)
+        if kept:
+            with _atomic_path(self.path) as tmp:
+                ET.ElementTree(self._writer.xdmf_file).write(tmp)
         write_units(directory, name)
 
     def write(self, state: FieldState, *, v_1: float, shift=0.0) -> None:
@@ -392,6 +505,6 @@ def read_checkpoint(path: str, expected_meta: dict):
     return state, _unpack(meta, data)
 
 
-__all__ = ["FIELDS", "CHECKPOINT_FORMAT", "box_mesh", "cell_fields", "write_units", "read_pvd",
+__all__ = ["OutLock", "clear_frames", "keep_frames", "FIELDS", "CHECKPOINT_FORMAT", "box_mesh", "cell_fields", "write_units", "read_pvd",
            "write_vtu_frame", "XdmfSeries", "read_xdmf", "scene_fingerprint", "checkpoint_meta",
            "write_checkpoint", "read_checkpoint"]

@@ -110,7 +110,7 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
     frame_times = np.linspace(0.0, scene.end_time, num.frames + 1)
     next_frame = int(np.searchsorted(frame_times, state.t - 1e-9 * scene.end_time))
     if out is not None:
-        writer = Writer(out, scene, grid, physics.v_1, first_frame=next_frame)
+        writer = Writer(out, scene, grid, physics.v_1, restart_time=state.t if restart is not None else None)
 
     def record(st, stats=None):
         row = box_averages(st, physics, scene)
@@ -184,12 +184,17 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
         if writer is not None:
             writer.checkpoint(last_good, series)
         raise
+    except BaseException:
+        if writer is not None:   # the run ends here: its --out folder is free again
+            writer.release()
+        raise
     finally:
         blas.unregister()
         if bar is not None:
             bar.close()
     if writer is not None:
         writer.checkpoint(state, series)
+        writer.release()
     totals["lu_fallbacks"] = sum(s.fallbacks for s in stepper.solvers.values())
     last = box_averages(state, physics, scene)
     t = np.asarray(series["time"])
@@ -272,14 +277,25 @@ def restart_key(scene) -> dict:
 class Writer:
     """The --out folder of a field run: frames as VTU + PVD and XDMF, and the checkpoint."""
 
-    def __init__(self, out, scene, grid, v_1, *, first_frame=0):
+    def __init__(self, out, scene, grid, v_1, *, restart_time=None):
+        """``restart_time`` [s]: the checkpoint's time of a restarted run, whose frames before it
+        are kept (the PVD's entries, the XDMF's frames); a fresh run clears the frames an earlier
+        run left in ``out``. The folder is locked for the run (OutLock; release())."""
         from . import output
 
+        os.makedirs(out, exist_ok=True)
+        self.lock = output.OutLock(out, scene.name)
         self.output, self.out, self.name, self.grid, self.v_1 = output, out, scene.name, grid, v_1
         self.scene_key = restart_key(scene)
-        self.frames = first_frame
-        self.xdmf = output.XdmfSeries(out, scene.name, grid)
+        # a restart keeps the frames written up to its checkpoint's time, whatever their spacing was,
+        # and numbers its own after them; a fresh run starts the series anew
+        self.frames = output.keep_frames(out, scene.name, restart_time) if restart_time is not None else 0
+        output.clear_frames(out, scene.name, first=self.frames)
+        self.xdmf = output.XdmfSeries(out, scene.name, grid, keep_before=restart_time)
         self.path = os.path.join(out, f"{scene.name}_checkpoint.npz")
+
+    def release(self):
+        self.lock.release()
 
     def frame(self, state, shift):
         self.output.write_vtu_frame(self.out, self.name, state, self.frames, v_1=self.v_1, shift=shift)
