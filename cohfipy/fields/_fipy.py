@@ -1,5 +1,5 @@
 """Importing FiPy the way cohfipy needs it: scipy solvers, FiPy's argv parsing and its numpy-2
-DeprecationWarning kept away from the user (DESIGN: FiPy reads --petsc/--trilinos/... from
+DeprecationWarning kept away from the user (docs/fields.md: FiPy reads --petsc/--trilinos/... from
 sys.argv, and a user with petsc4py would silently get FiPy's PETSc suite without FIPY_SOLVERS)."""
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Granular energy (seed Eq. 25, corrected; MODEL.md s2):
+"""Granular energy (seed Eq. 25, corrected; docs/model.md s2):
 
     (3/2)[d(rho_s phi theta)/dt + div(rho_s phi theta U_1)]
         = production + div(kappa_theta grad theta + mu_n grad n_eq)

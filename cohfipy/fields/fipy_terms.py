@@ -9,7 +9,7 @@ declarations, rebuilt every sweep and solved by FiPy's default LU solver (its to
 at its default 1e-5 it returns the previous iterate unchanged):
 the straightforward FiPy version that benchmarks/fields.py times as the baseline.
 
-Two FiPy behaviours are handled here (DESIGN, measured on FiPy 4.0.3): inside coupled equations an
+Two FiPy behaviours are handled here (docs/fields.md, measured on FiPy 4.0.3): inside coupled equations an
 ImplicitSourceTerm on another variable whose sign does not reinforce the diagonal is silently moved
 to the right-hand side, so the couplings use :class:`CouplingTerm`, which always goes into the
 matrix; and constrain() is never used on the periodic mesh: the singular pressure equation is

@@ -2,14 +2,14 @@
 
 With eps_g + phi_1 + phi_2 = 1 the three continuity equations give the volume constraint
 div(eps_g U_g + phi_1 U_1 + phi_2 U_2) = 0, which determines the periodic pressure p (seed
-Eqs. 26-27 with MODEL.md s2). Per sweep:
+Eqs. 26-27 with docs/model.md s2). Per sweep:
 
 1. face velocities by Rhie-Chow: U_k,f = mean(u_k) - d_k,f (dp/dn|_f - mean(dp/dx)|_f), with the
    compact face gradient of p in place of the interpolated cell gradient, so p cannot checkerboard;
 2. the pressure correction p' from sum_k div(alpha_k,f U_k,f) = sum_k div(alpha_k,f d_k,f grad p'):
    a periodic Poisson equation (FiPy: DiffusionTerm with the face coefficient sum_k alpha_k,f d_k,f),
    singular (p is defined up to a constant): its right side sums to zero on the periodic box, so
-   the mean is removed, never constrain() (DESIGN);
+   the mean is removed, never constrain() (docs/fields.md);
 3. corrections: U_k,f -= d_k,f dp'/dn (the face fluxes then satisfy the constraint to the solver's
    tolerance), u_k -= d_k grad p' at the cells, p += relaxation p'.
 alpha_k,f is each phase's upwind face fraction, the same the population balance convects.

@@ -1,7 +1,7 @@
 """Momentum balances: one per size and the gas, per velocity component (seed Eqs. 17-18, 27, corrected).
 
 For phase k (alpha = phi_1, phi_2, eps_g; rho = rho_s, rho_s, rho_g), component c, in conservative form
-(MODEL.md s2):
+(docs/model.md s2):
 
     d(rho alpha u)/dt + div(rho alpha U u) = -alpha dp/dx_c + alpha (G - rho g) [c vertical]
         solids:  - (alpha/phi) dP_s/dx_c + div((alpha/phi) tau_s)_c        (tau_s built on u_1)
@@ -12,7 +12,7 @@ For phase k (alpha = phi_1, phi_2, eps_g; rho = rho_s, rho_s, rho_g), component 
 FiPy terms (fipy_terms.momentum): TransientTerm(rho alpha) + UpwindConvectionTerm(mass flux) ==
 DiffusionTerm(viscosity) + the couplings + explicit sources. The three phases of one component
 are solved together: drag couples them so strongly (beta dt/(rho_g eps_g) >> 1) that a
-Gauss-Seidel pass over the phases stalls (DESIGN), and FiPy's coupled equations would silently
+Gauss-Seidel pass over the phases stalls (docs/fields.md), and FiPy's coupled equations would silently
 drop such couplings; here every coupling goes into the matrix. Every interphase term appears with
 opposite signs in the two rows it couples, the pressure and body forces sum to a gradient and a
 zero-mean force, and the stresses are divergences: the mixture momentum of the box is conserved.

@@ -46,7 +46,7 @@ class FieldResult:
 
 
 def box_averages(state: FieldState, physics: Physics, scene) -> dict:
-    """The reported quantities of the box (MODEL.md s3), lab frame: phase-weighted mean vertical
+    """The reported quantities of the box (docs/model.md s3), lab frame: phase-weighted mean vertical
     velocities, slips, J_s, f_agg from the box totals, mean theta, and how uniform phi is."""
     g = state.grid
     phi_1, phi_2, eps_g = state.fractions(physics.v_1)

@@ -1,6 +1,6 @@
 """Linear solvers for the field balances: Krylov methods with pyamg or block-Jacobi preconditioners.
 
-Never FiPy's default direct solver beyond 1-D (DESIGN: a minute and gigabytes on the paper's 3-D
+Never FiPy's default direct solver beyond 1-D (docs/fields.md: a minute and gigabytes on the paper's 3-D
 grid). Each equation has its own :class:`LinearSolver`, which keeps its preconditioner (a pyamg
 hierarchy or block inverses) and rebuilds it only when the operator has changed by more than
 ``rebuild`` in relative Frobenius norm; the cached hierarchy keeps its own copy of the matrix
@@ -10,7 +10,7 @@ raises :class:`~cohfipy.errors.RunError` naming the equation (FiPy only warns).
 Methods (``numerics.solvers``):
 * ``"cg-rs"``: conjugate gradients preconditioned by Ruge-Stueben AMG (the periodic pressure
   Poisson equation, singular: its right side is projected on the range and the mean of the
-  solution removed; smoothed aggregation failed on its high-contrast coefficients, DESIGN);
+  solution removed; smoothed aggregation failed on its high-contrast coefficients, docs/fields.md);
 * ``"gmres-sa"``: GMRES preconditioned by pyamg smoothed aggregation;
 * ``"gmres-bj"``: GMRES preconditioned by the inverses of each cell's local block (coupled phases
   or species, where drag and reactions couple the unknowns of one cell far more strongly than

@@ -1,7 +1,7 @@
 """The state of a field scene: cell and face arrays, time, and what is derived from them.
 
 Phases are indexed 0 = singlets, 1 = doublets, 2 = gas. Velocities are stored per phase and per
-resolved component (``u[k][c]``, length N), in the solved frame (zero mixture momentum, MODEL.md
+resolved component (``u[k][c]``, length N), in the solved frame (zero mixture momentum, docs/model.md
 s3); ``flux[k][a]`` is phase k's normal velocity on the faces of axis a [m s^-1] (the Rhie-Chow
 face velocity that carries its volume fraction). ``p`` is the periodic part of the gas pressure
 [Pa] (total P_g = p - G y), its box mean fixed to 0.

@@ -1,7 +1,7 @@
 """Linear stability of the uniform state: Fourier modes exp(i k.x + s t) of every balance.
 
 About the homogeneous steady state (the 0-D scene's end state, in the zero-momentum frame) all
-balances of MODEL.md s2 are linearised for a wavevector k: population, the momenta of the three
+balances of docs/model.md s2 are linearised for a wavevector k: population, the momenta of the three
 phases (three components each), the granular energy with conduction, and the gas with the volume
 constraint. Unknowns x = (n_1', n_2', u_1', u_2', u_g', theta', p'), 13 in all. The constraint has
 no time derivative, so each k gives a generalised eigenproblem A x = s B x.
