@@ -82,10 +82,13 @@ def _bytes(value: float) -> str:
     return f"{value / 1e6:.0f} MB"
 
 
-#: per-step wall time [s] of a structured run on this kind of machine (2 cores), per scene kind:
-#: (cells, seconds a step) measured by benchmarks/structured.py (median over 2-s seeded runs),
-#: scaled to other grids as cells^1.15 (benchmarks/fields.py)
-STEP_COST = {"1d": (112, 0.02), "2d": (2800, 0.25), "3d": (70000, 8.0)}
+#: per-step wall time [s] on this kind of machine (2 cores, another run beside), per scene kind:
+#: (cells, seconds a step), scaled to other grids as cells^1.15 (benchmarks/fields.py). Measured
+#: by benchmarks/structured.py: the seeded 1-D column at phi = 0.04, 8 953 steps in 259 s; the 2-D
+#: plane at phi = 0.01, 0.13-0.18 s a step; the 3-D box, 20 steps of 2-3 sweeps in 74 s with a
+#: third run beside it. A structured run's steps shrink (the 2-D plane's to ~5e-5 s), so a field
+#: run that turns structured takes longer than the estimate says.
+STEP_COST = {"1d": (112, 0.03), "2d": (2800, 0.15), "3d": (70000, 2.5)}
 #: a typical gas speed in the solved (zero-momentum) frame [m s^-1]: the riser's 0.2-0.35 m/s sets
 #: the CFL step of the structured runs
 TYPICAL_SPEED = 0.3
