@@ -49,7 +49,8 @@ def _cases():
     # the numerics study (speed-accuracy raw data): grid, step, sweep tolerance
     cases["1d_phi0.04_56cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,56,1"])
     cases["1d_phi0.04_224cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,224,1"])
-    cases["1d_phi0.04_dtmax1.25e-4"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=1.25e-4"])
+    for dt in ("1.25e-4", "6.25e-5"):
+        cases[f"1d_phi0.04_dtmax{dt}"] = ("1d", ["solids_fraction=0.04", f"numerics.dt_max={dt}"])
     for tol in ("1e-5", "1e-6"):
         cases[f"1d_phi0.04_sweeptol{tol}"] = ("1d", ["solids_fraction=0.04", f"numerics.sweep_tolerance={tol}"])
     cases["2d_phi0.04_13x56"] = ("2d", ["solids_fraction=0.04", "box.cells=13,56,1"])
@@ -209,7 +210,7 @@ def table(results) -> str:
             continue
         st = r["stats"]
         cell = lambda q, f: f"{st[q]['mean']:{f}} ± {st[q]['std']:.2g}"   # noqa: E731
-        agree = all(abs(st[q]["halves"][0] - st[q]["halves"][1]) <= max(st[q]["std"], 1e-12 * abs(st[q]["mean"]))
+        agree = all(abs(st[q]["halves"][0] - st[q]["halves"][1]) <= max(st[q]["std"], 1e-3 * abs(st[q]["mean"]))
                     for q in ("agglomerate_fraction", "entrainment_rate", "theta"))
         rows.append(f"| {name} | {'×'.join(map(str, r['cells']))} | {r['end_time']:g} | {cell('agglomerate_fraction', '.4f')} "
                     f"| {cell('entrainment_rate', '.3g')} | {cell('theta', '.3g')} | {cell('slip_singlet', '.4f')} "
@@ -229,7 +230,7 @@ def write_doc(results, path):
             "hand. Each case is `cohfipy run models/riser.py --scene KIND --set perturbation=1e-4` with the",
             "settings in its name, run as a process on this 2-core machine. Values are means ± std over the second",
             "half of the run (1–2 s for 2-s runs); 'halves agree' when the means of its two halves differ by less",
-            "than the std for f_agg, J_s and θ. Wall time and peak memory are the process's.", "",
+            "than the std (or 0.1 % of the mean, for a state that does not fluctuate) for f_agg, J_s and θ. Wall time and peak memory are the process's.", "",
             table(results), ""]
     for name, label in (("structured_histories.png", "histories"), ("structured_dt.png", "time steps"),
                         ("structured_snapshots.png", "snapshots")):
