@@ -5,10 +5,11 @@ second, against the cell count, and FiPy's straightforward version of the same m
 
 Every configuration runs ``cohfipy run models/riser.py --scene KIND --set box.cells=...`` as a
 process at a fixed time step for the same simulated time (so every grid takes the same steps
-through the same start-up transient, and the baseline is at equal accuracy), records its wall time (start-up included), the solver's own wall time and step count
-from the JSON, and its peak memory. Side by side on the smaller grids the same runs use
-``numerics.assembly=fipy``: every balance declared as FiPy terms, rebuilt every sweep and solved
-by FiPy's default solver. ``--full`` adds the paper's 2-s runs in 1-D and 2-D (minutes).
+through the same start-up transient, and the baseline is at equal accuracy), records its wall time
+(start-up included), the solver's own wall time and step count from the JSON, and its peak memory.
+Side by side on the smaller grids the same runs use ``numerics.assembly=fipy``: every balance
+declared as FiPy terms, rebuilt every sweep and solved by FiPy's default solver. ``--full`` adds
+the paper's 2-s runs in 1-D and 2-D (minutes).
 Writes benchmarks/results/fields.json and fields.png.
 """
 from __future__ import annotations
@@ -50,13 +51,16 @@ def run(kind, cells, end_time, extra=()):
             raise SystemExit(f"{kind} {cells}: {proc.stderr.strip()}")
         meta = json.load(open(info))
         if meta["code"] != 0:
-            raise SystemExit(f"{kind} {cells} {' '.join(extra)}: cohfipy exited with {meta['code']}: {proc.stderr.strip()}")
+            raise SystemExit(f"{kind} {cells} {' '.join(extra)}: cohfipy exited with {meta['code']}: "
+                             f"{proc.stderr.strip()}")
         doc = json.load(open(result))
         mem = meta["maxrss_kb"] / 1024.0
-    return dict(kind=kind, cells=cells, n=cells_of(kind, cells), end_time=end_time, process_wall_s=wall, solver_wall_s=doc["wall_time"], steps=doc["steps"],
+    return dict(kind=kind, cells=cells, n=cells_of(kind, cells), end_time=end_time, process_wall_s=wall,
+                solver_wall_s=doc["wall_time"], steps=doc["steps"],
                 per_step_s=doc["wall_time"] / doc["steps"], per_simulated_second_s=doc["wall_time"] / end_time,
                 sweeps=doc["stats"]["sweeps"], peak_memory_mb=mem,
-                agglomerate_fraction=doc["series"]["agglomerate_fraction"][-1] if "series" in doc else doc["agglomerate_fraction"],
+                agglomerate_fraction=(doc["series"]["agglomerate_fraction"][-1] if "series" in doc
+                                      else doc["agglomerate_fraction"]),
                 theta=doc["theta"], entrainment_rate=doc["entrainment_rate"])
 
 
@@ -141,7 +145,8 @@ def main(argv=None):
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3, which="both")
     fig.savefig(os.path.join(args.out, "fields.png"))
-    print(f"per-step cost ~ cells^{exponent:.2f}, per sweep ~ cells^{exponent_sweep:.2f}; results in {args.out}/fields.json")
+    print(f"per-step cost ~ cells^{exponent:.2f}, per sweep ~ cells^{exponent_sweep:.2f}; "
+          f"results in {args.out}/fields.json")
     return 0
 
 

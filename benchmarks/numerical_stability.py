@@ -165,7 +165,8 @@ def main(argv=None):
                     rows.append(row)
                     print(f"phi {phi:<7g} {scheme:<8} {cells:>4} cells dt {dt:.1e} (CFL {row['cfl']:.2f}): "
                           f"{row['class']:<11} measured {row.get('measured_growth') or float('nan'):8.3g} "
-                          f"predicted {row['mode_predicted']:8.3g} s^-1 (mode {row['mode']}), {row['wall_s']:.1f} s", flush=True)
+                          f"predicted {row['mode_predicted']:8.3g} s^-1 (mode {row['mode']}), {row['wall_s']:.1f} s",
+                          flush=True)
     result = {"machine": machine(), "end_time": args.end_time or CASES, "linear_limit": LINEAR_LIMIT,
               "classes": CLASSES, "runs": rows}
     with open(path, "w") as fh:

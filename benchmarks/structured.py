@@ -57,7 +57,8 @@ def _cases():
     # the numerics before: arithmetic face coefficients (which ran away at 2.5e-4 s), 1e-4 s, 1e-6
     old = ["numerics.face_coefficients=arithmetic", "numerics.sweep_tolerance=1e-6"]
     cases["1d_phi0.04_arithmetic_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", *old])
-    cases["1d_phi0.04_dtmax1e-4_arithmetic_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=1e-4", *old])
+    cases["1d_phi0.04_dtmax1e-4_arithmetic_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=1e-4",
+                                                                   *old])
     cases["1d_noncohesive_phi0.04_dtmax1e-4_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", *NON_COHESIVE,
                                                                     "numerics.dt_max=1e-4",
                                                                     "numerics.sweep_tolerance=1e-6"])
@@ -199,8 +200,8 @@ def _save(fig, out_dir, name):
 
 
 def table(results) -> str:
-    rows = ["| case | cells | t [s] | f_agg | J_s [kg m⁻² s⁻¹] | θ [m² s⁻²] | slip₁ [m/s] | slip₂ [m/s] | φ_max | φ std/mean "
-            "| halves agree | steps | Δt median [s] | wall | peak MB |",
+    rows = ["| case | cells | t [s] | f_agg | J_s [kg m⁻² s⁻¹] | θ [m² s⁻²] | slip₁ [m/s] | slip₂ [m/s] | φ_max "
+            "| φ std/mean | halves agree | steps | Δt median [s] | wall | peak MB |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
         if "stats" not in r:
@@ -212,7 +213,8 @@ def table(results) -> str:
         cell = lambda q, f: f"{st[q]['mean']:{f}} ± {st[q]['std']:.2g}"   # noqa: E731
         agree = all(abs(st[q]["halves"][0] - st[q]["halves"][1]) <= max(st[q]["std"], 1e-3 * abs(st[q]["mean"]))
                     for q in ("agglomerate_fraction", "entrainment_rate", "theta"))
-        rows.append(f"| {name} | {'×'.join(map(str, r['cells']))} | {r['end_time']:g} | {cell('agglomerate_fraction', '.4f')} "
+        rows.append(f"| {name} | {'×'.join(map(str, r['cells']))} | {r['end_time']:g} "
+                    f"| {cell('agglomerate_fraction', '.4f')} "
                     f"| {cell('entrainment_rate', '.3g')} | {cell('theta', '.3g')} | {cell('slip_singlet', '.4f')} "
                     f"| {cell('slip_doublet', '.4f')} | {st['phi_max']['mean']:.3f} | {st['phi_std']['mean']:.3g} "
                     f"| {'yes' if agree else 'no'} | {r['steps']} | {r['time_step']['dt_median']:.2e} "
@@ -230,7 +232,8 @@ def write_doc(results, path):
             "hand. Each case is `cohfipy run models/riser.py --scene KIND --set perturbation=1e-4` with the",
             "settings in its name, run as a process on this 2-core machine. Values are means ± std over the second",
             "half of the run (1–2 s for 2-s runs); 'halves agree' when the means of its two halves differ by less",
-            "than the std (or 0.1 % of the mean, for a state that does not fluctuate) for f_agg, J_s and θ. Wall time and peak memory are the process's.", "",
+            "than the std (or 0.1 % of the mean, for a state that does not fluctuate) for f_agg, J_s and θ. "
+            "Wall time and peak memory are the process's.", "",
             table(results), ""]
     for name, label in (("structured_histories.png", "histories"), ("structured_dt.png", "time steps"),
                         ("structured_snapshots.png", "snapshots")):

@@ -74,7 +74,8 @@ def one(rule: str, checkpoint: str, window: float) -> dict:
     volume = np.asarray(series["particle_volume"])
     momentum = np.asarray(series["mixture_momentum"])
     return dict(rule=rule, t_start=t0, window=window, wall_time=wall, **counts,
-                dt_median=res.report["time_step"]["dt_median"], retry_reasons=res.report["time_step"]["retry_reasons"][:5],
+                dt_median=res.report["time_step"]["dt_median"],
+                retry_reasons=res.report["time_step"]["retry_reasons"][:5],
                 max_doublet_slip_below_residual=slips["below"], max_doublet_slip_elsewhere=slips["above"],
                 particle_volume_drift=float(np.max(np.abs(volume - volume[0])) / volume[0]),
                 mixture_momentum_max=float(np.max(np.abs(momentum))),

@@ -2,9 +2,9 @@
 
 Exit statuses: 0 done; 2 bad input (one line naming the parameter, the value and the allowed
 range, before any work and with nothing written); 3 a run that failed (one line: what, where and
-what was kept); 130 interrupted (Ctrl-C; one line saying what was kept); 143 SIGTERM, handled as Ctrl-C; 141 the reader of the
-output went away (``cohfipy run ... | head``); 1 an internal error (a bug: one line, and the
-traceback with COHFIPY_DEBUG=1). Option names avoid FiPy's own (--petsc, --scipy, ...).
+what was kept); 130 interrupted (Ctrl-C; one line saying what was kept); 143 SIGTERM, handled as
+Ctrl-C; 141 the reader of the output went away (``cohfipy run ... | head``); 1 an internal error
+(a bug: one line, and the traceback with COHFIPY_DEBUG=1). Option names avoid FiPy's own (--petsc, --scipy, ...).
 """
 from __future__ import annotations
 

@@ -313,7 +313,8 @@ def _run_batch(scenes: list, on_time) -> list:
                       v_a_crit=phys.v_a_crit, v_b_crit=phys.v_b_crit, end_time=scene.end_time)
         report.update({k: values[k] for k in REPORT_KEYS if k in values})
         report.update(steady=summary["steady"], reported_as=summary["reported_as"],
-                      relative_change=summary["relative_change"], not_judged=summary["not_judged"], steady_window=summary["steady_window"],
+                      relative_change=summary["relative_change"], not_judged=summary["not_judged"],
+                      steady_window=summary["steady_window"],
                       average_window=summary["average_window"],
                       mean={k: summary["mean"][k] for k in REPORT_KEYS if k in summary["mean"]},
                       std={k: summary["std"][k] for k in REPORT_KEYS if k in summary["std"]},

@@ -275,9 +275,9 @@ SOLVER_METHODS = ("auto", "banded", "cg-rs", "gmres-sa", "gmres-bj", "direct")  
 
 #: the numerics.* settings only a field scene reads (the homogeneous scene ignores them)
 FIELD_NUMERICS = ("dt_initial", "dt_max", "dt_min", "cfl", "dt_control", "residual_fraction", "vanishing",
-                  "face_coefficients", "sweeps",
-                  "sweep_tolerance", "stall_tolerance", "linear_rtol", "pressure_solver", "transport_solver", "pressure_relaxation",
-                  "convection", "assembly", "frames", "checkpoint_every")
+                  "face_coefficients", "sweeps", "sweep_tolerance", "stall_tolerance", "linear_rtol",
+                  "pressure_solver", "transport_solver", "pressure_relaxation", "convection", "assembly", "frames",
+                  "checkpoint_every")
 
 
 def ignored_by_homogeneous(keys, *, auto: bool) -> list:
@@ -312,8 +312,8 @@ class Numerics:
     method: str = "auto"
     samples: int = 401      #: points of the reported time series [-]
     #: floor of the granular temperature [m^2 s^-2]: the energy sinks are scaled by
-    #: (theta - theta_floor)/(theta + theta_floor), so theta cannot underflow where nothing heats the particles (a uniform
-    #: non-cohesive riser). Far below the Brownian kT/m ~ 1e-11 m^2/s^2 of a 64 um glass bead.
+    #: (theta - theta_floor)/(theta + theta_floor), so theta cannot underflow where nothing heats the
+    #: particles (a uniform non-cohesive riser). Far below the Brownian kT/m ~ 1e-11 m^2/s^2 of a 64 um glass bead.
     theta_floor: float = 1e-20
     #: most right-hand-side evaluations of one homogeneous integration (a sweep's batch counts
     #: each vectorised call once); beyond it the run stops (exit 3) instead of crawling on a

@@ -160,5 +160,5 @@ def summarise(time, series: dict, *, steady_tolerance: float, averaging_window: 
                 f"means over t in [{start:.6g}, {t1:.6g}] s (not steady)")
 
 
-__all__ = ["QUANTITIES", "STEADY_KEYS", "ABSENT_SHARE", "AT_FLOOR", "unit", "units_of", "axis_label", "agglomerate_fraction",
-           "lab_frame_shift", "entrainment_rate", "summarise"]
+__all__ = ["QUANTITIES", "STEADY_KEYS", "ABSENT_SHARE", "AT_FLOOR", "unit", "units_of", "axis_label",
+           "agglomerate_fraction", "lab_frame_shift", "entrainment_rate", "summarise"]

@@ -16,7 +16,6 @@ import math
 import numpy as np
 import pytest
 from scipy import integrate
-from scipy.special import erf
 
 from cohfipy import closures as registry
 from cohfipy.closures import cohesion, drag, exchange, radial, solids_drag

@@ -457,7 +457,8 @@ def test_a_crawling_integration_stops_at_the_evaluation_cap(tmp_path, capsys):
         def drag(*a, **k): return 1e300 * khb(*a, **k)
         """)
     start = time.monotonic()
-    assert main(["run", RISER, "--set", f"closures.drag={plugin}:drag", "--set", "numerics.max_rhs_evaluations=2000"]) == 3
+    assert main(["run", RISER, "--set", f"closures.drag={plugin}:drag",
+                 "--set", "numerics.max_rhs_evaluations=2000"]) == 3
     line = one_line(capsys)
     assert "2000 right-hand-side evaluations (numerics.max_rhs_evaluations)" in line and "nothing written" in line
     assert time.monotonic() - start < 10

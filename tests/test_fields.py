@@ -49,8 +49,8 @@ def test_uniform_field_is_the_homogeneous_scene(reference, kind, cells):
     for key in KEYS:
         assert got[key] == pytest.approx(reference[key], rel=5e-3), key
     assert res.report["phi_std"] < 1e-12    # still uniform to round-off
-    assert res.report["scene"] == kind and res.report["cells"] == [int(c) for c in cells.split(",")][:len(res.grid.cells)] \
-        or res.report["cells"] == list(res.grid.cells)
+    given = [int(c) for c in cells.split(",")][:len(res.grid.cells)]
+    assert res.report["scene"] == kind and res.report["cells"] == given or res.report["cells"] == list(res.grid.cells)
 
 
 def test_time_error_falls_at_first_order(reference):

@@ -12,7 +12,6 @@ manufactured source; the energy balance (with its sink) is solved steady.
 from types import SimpleNamespace
 
 import numpy as np
-import pytest
 
 from cohfipy.fields import energy, gas, momentum, population
 from cohfipy.fields.context import Context

@@ -8,7 +8,6 @@ wave at 1e-4 relative amplitude, must give the same growth rate and frequency of
 (upwind convection: first order). Measured (0.3 s): 56 cells -5.9 %, 112 cells -1.6 %, 224 cells
 -0.06 % in the growth rate; the frequency is 2.2 % low on every grid.
 """
-import dataclasses
 
 import numpy as np
 import pytest

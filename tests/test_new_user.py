@@ -91,4 +91,5 @@ def test_stability_with_json_to_stdout_writes_nothing_else(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "cohfipy", "stability", RISER, "--set", "box.cells=1000000,1000000,1",
                            "--json", "-"], cwd=tmp_path, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2 and proc.stdout == "" and os.listdir(tmp_path) == []
-    assert proc.stderr.startswith("cohfipy: error: box.cells = '1000000,1000000,1': gives 249,999,000,001 oblique modes")
+    assert proc.stderr.startswith("cohfipy: error: box.cells = '1000000,1000000,1': gives 249,999,000,001 "
+                                  "oblique modes")

@@ -41,7 +41,8 @@ HAND = cf.Scene(closures={"drag": stokes_drag})
 #   mom_g,x = -beta_1 (ugx - u1x) - beta_2 (ugx - u2x)                                     =  12.99261
 #   mom_g,y = same + eps_g G - eps_g rho_g g                                              =  24.54894
 #   n1 source -2 R_agg + 2 R_brk = -2.048667e10, n2 source R_agg - R_brk = 1.024334e10
-#   K21 |u1 - u2|^2 = 0.03875542, m1 (R_agg + R_brk)|u1 - u2|^2 = 0.1090104, J_gas = 3 (b1 + b2) theta = 0.06222894 W/m^3
+#   K21 |u1 - u2|^2 = 0.03875542, m1 (R_agg + R_brk)|u1 - u2|^2 = 0.1090104,
+#   J_gas = 3 (b1 + b2) theta = 0.06222894 W/m^3
 N1, N2, THETA = 6.0e10, 2.0e9, 3e-5
 U1, U2, UG = (0.02, 0.25), (-0.01, 0.17), (0.0, 0.52)
 

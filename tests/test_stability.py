@@ -8,7 +8,6 @@
 * The whole dispersion relation of that case equals the two-fluid quadratic in s, derived here
   by eliminating the pressure by hand (written out below).
 """
-import dataclasses
 
 import numpy as np
 import pytest

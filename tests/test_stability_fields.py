@@ -18,7 +18,6 @@ A horizontal wave of a few cells is damped by the Rhie-Chow smoothing more than 
 says (a 6-cell horizontal wave of an oblique mode: measured -10 s^-1 where the analysis says +15).
 """
 import numpy as np
-import pytest
 
 import cohfipy as cf
 from cohfipy.fields import run as field_run

@@ -11,8 +11,6 @@ evaluation as real part, exactly (cohfipy.differentiable.exact_real_part).
 """
 from __future__ import annotations
 
-import numpy as np
-
 from ..differentiable import exact_real_part, is_complex
 from . import closure
 

@@ -130,4 +130,5 @@ def outside_safe_region(num) -> list[str]:
     return out
 
 
-__all__ = ["BASE_BYTES", "BYTES_PER_CELL", "memory_available", "memory_needed", "SAFE_CONVECTION", "SAFE_DT", "STEP_COST", "check", "duration", "estimate", "outside_safe_region"]
+__all__ = ["BASE_BYTES", "BYTES_PER_CELL", "memory_available", "memory_needed", "SAFE_CONVECTION", "SAFE_DT",
+           "STEP_COST", "check", "duration", "estimate", "outside_safe_region"]

@@ -72,7 +72,8 @@ class Declarations:
         t = stencil_terms
         lhs = fp.TransientTerm(coeff=t["transient"], var=var)
         if t.get("convection") is not None:
-            term = fp.UpwindConvectionTerm if t.get("scheme", "upwind") == "upwind" else fp.CentralDifferenceConvectionTerm
+            upwind = t.get("scheme", "upwind") == "upwind"
+            term = fp.UpwindConvectionTerm if upwind else fp.CentralDifferenceConvectionTerm
             lhs = lhs + term(coeff=t["convection"], var=var)
         rhs = 0
         if t.get("diffusion") is not None:
@@ -168,7 +169,8 @@ def pressure(dec: Declarations, coeff, imbalance, *, pin=True):
         mask = np.zeros(g.n)
         mask[0] = 1.0
         scale = float(np.max(np.abs(coeff[0]))) / min(g.spacing) ** 2 * 1e6
-        eq = fp.DiffusionTerm(coeff=dec.face(coeff), var=p) == source + dec.coupling(coeff=dec.cell(mask * scale), var=p)
+        pinned = dec.coupling(coeff=dec.cell(mask * scale), var=p)
+        eq = fp.DiffusionTerm(coeff=dec.face(coeff), var=p) == source + pinned
     else:
         eq = fp.DiffusionTerm(coeff=dec.face(coeff), var=p) == source
     return eq, p

@@ -47,7 +47,8 @@ def imbalance(ctx: Context, flux) -> np.ndarray:
 def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0, tolerance=0.0):
     """Solve the pressure correction; returns corrected (u, flux), the new p, the relative
     continuity residual before the correction and the solve info. ``tolerance``: the linear
-    residual scale (numerics.sweep_tolerance, at most solvers.LINEAR_SCALE): the solve leaves an imbalance of at most solvers.FORCING of it (in the L1
+    residual scale (numerics.sweep_tolerance, at most solvers.LINEAR_SCALE): the solve leaves an
+    imbalance of at most solvers.FORCING of it (in the L1
     measure of the continuity residual, via |r|_1 <= sqrt(N) |r|_2)."""
     g = ctx.grid
     m = imbalance(ctx, flux)

@@ -198,7 +198,8 @@ def pressure_coefficients(ctx: Context, blk: BlockStencil) -> np.ndarray:
 def solve(ctx: Context, c: int, flux, solver, *, tolerance=0.0, coefficients=True):
     """Predicted velocities (u_1, u_2, u_g) of component c, the PEA coefficients d (None unless
     ``coefficients``: one component's are enough) and the solve info. ``tolerance``: the linear
-    residual scale (numerics.sweep_tolerance, at most solvers.LINEAR_SCALE); the solve leaves a residual of at most solvers.FORCING of it relative to
+    residual scale (numerics.sweep_tolerance, at most solvers.LINEAR_SCALE); the solve leaves a
+    residual of at most solvers.FORCING of it relative to
     the equation's size, the measure the sweep judges."""
     blk = assemble(ctx, c, flux)
     x0 = np.stack([ctx.state.u[k][c] for k in range(3)], axis=1).ravel()

@@ -491,7 +491,8 @@ def read_checkpoint(path: str, expected_meta: dict):
     if wrong and wrong[-1].startswith("scene fingerprint") and isinstance(meta.get("settings"), dict):
         changed = _differences(io._plain(meta["settings"]), io._plain(expected_meta["settings"]))
         if changed:   # say which settings differ rather than two hashes
-            wrong[-1] = "settings " + "; ".join(changed[:5]) + (f"; and {len(changed) - 5} more" if len(changed) > 5 else "")
+            more = f"; and {len(changed) - 5} more" if len(changed) > 5 else ""
+            wrong[-1] = "settings " + "; ".join(changed[:5]) + more
     if wrong:
         refuse("does not match this run: " + "; ".join(wrong))
     n, d = int(np.prod(meta["cells"])), len(meta["cells"])
@@ -505,6 +506,6 @@ def read_checkpoint(path: str, expected_meta: dict):
     return state, _unpack(meta, data)
 
 
-__all__ = ["OutLock", "clear_frames", "keep_frames", "FIELDS", "CHECKPOINT_FORMAT", "box_mesh", "cell_fields", "write_units", "read_pvd",
-           "write_vtu_frame", "XdmfSeries", "read_xdmf", "scene_fingerprint", "checkpoint_meta",
-           "write_checkpoint", "read_checkpoint"]
+__all__ = ["OutLock", "clear_frames", "keep_frames", "FIELDS", "CHECKPOINT_FORMAT", "box_mesh", "cell_fields",
+           "write_units", "read_pvd", "write_vtu_frame", "XdmfSeries", "read_xdmf", "scene_fingerprint",
+           "checkpoint_meta", "write_checkpoint", "read_checkpoint"]

@@ -60,7 +60,8 @@ def box_averages(state: FieldState, physics: Physics, scene) -> dict:
     out = dict(agglomerate_fraction=reporting.agglomerate_fraction(n_1, n_2) if n_1 + n_2 > 0 else 0.0,
                theta=float(np.mean(state.theta)), n_1=n_1, n_2=n_2,
                u_1=u[0] + c, u_2=u[1] + c, u_g=u[2] + c, slip_singlet=u[2] - u[0], slip_doublet=u[2] - u[1],
-               entrainment_rate=reporting.entrainment_rate(physics.rho_s, flux[0] + flux[1] + c * (means[0] + means[1])),
+               entrainment_rate=reporting.entrainment_rate(physics.rho_s,
+                                                           flux[0] + flux[1] + c * (means[0] + means[1])),
                particle_volume=float(np.mean(phi)) / scene.solids_fraction,
                mixture_momentum=physics.rho_s * (flux[0] + flux[1]) + physics.rho_g * flux[2],
                phi_std=float(np.std(phi)) / max(float(np.mean(phi)), 1e-300),
@@ -208,7 +209,8 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
                v_a_crit=physics.v_a_crit, v_b_crit=physics.v_b_crit, end_time=scene.end_time,
                cells=list(grid.cells), steps=state.step, wall_time=wall)
     rep.update({k: values[k] for k in REPORT_KEYS if k in values})
-    rep.update(steady=summary["steady"], reported_as=summary["reported_as"], relative_change=summary["relative_change"], not_judged=summary["not_judged"],
+    rep.update(steady=summary["steady"], reported_as=summary["reported_as"],
+               relative_change=summary["relative_change"], not_judged=summary["not_judged"],
                steady_window=summary["steady_window"], average_window=summary["average_window"],
                mean={k: summary["mean"][k] for k in REPORT_KEYS if k in summary["mean"]},
                std={k: summary["std"][k] for k in REPORT_KEYS if k in summary["std"]},
