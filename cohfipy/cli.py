@@ -150,7 +150,11 @@ def cmd_sweep(args) -> int:
                      progress=not args.no_progress)
     keys = list(model.sweep.grid)
     cols = ["agglomerate_fraction", "entrainment_rate", "theta", "slip_singlet", "slip_doublet", "steady"]
+    from .report import units_of
+
+    units = units_of(keys + cols)
     print(" ".join(f"{k.split('.')[-1]:>16}" for k in keys + cols))
+    print(" ".join(f"{'[' + units[k] + ']' if units.get(k) else '':>16}" for k in keys + cols))   # as the CSV's
     for r in rows:
         print(" ".join(f"{r[k]:>16.6g}" if isinstance(r.get(k), float) else f"{str(r.get(k)):>16}"
                        for k in keys + cols))

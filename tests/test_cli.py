@@ -258,3 +258,16 @@ def test_settings_of_one_group_apply_together_in_any_order():
         assert scene.numerics.dt_min == scene.numerics.dt_initial == scene.numerics.dt_max
     with pytest.raises(cf.InputError, match="numerics.dt_initial"):
         cf.apply_settings(cf.Scene(), ["numerics.dt_initial=1e-2", "numerics.dt_max=1e-3"])
+
+
+def test_the_sweep_table_on_the_console_carries_units(tmp_path, capsys):
+    """Under the column names, a row of units as the CSV's headers have them."""
+    import os
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    assert main(["sweep", os.path.join(root, "models", "case1.py"), "--no-progress", "--out", str(tmp_path)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    names, units = lines[0].split(), lines[1].split()
+    assert names[:3] == ["v_a_crit", "agglomerate_fraction", "entrainment_rate"]
+    assert units[:5] == ["[m", "s^-1]", "[-]", "[kg", "m^-2"]          # "[m s^-1]", "[-]", "[kg m^-2 s^-1]"
+    assert "[m^2 s^-2]" in lines[1] and "[kg m^-2 s^-1]" in lines[1]
