@@ -18,12 +18,12 @@ from scipy.integrate import solve_ivp
 from . import report as reporting
 from .errors import ClosureError, RunError
 from .params import Scene
-from .physics import Physics
+from .physics import PHI_FLOOR, Physics
 
 # u_i = M_i/(rho_s phi_i) is 0/0 while a species is absent (no doublets at the start; no singlets
 # when everything sticks): regularise each with a vanishing phantom fraction moving with the
 # solids' mean velocity, so that new doublets (or singlets) are born with the velocity they carry.
-_PHI_FLOOR = 1e-14
+_PHI_FLOOR = PHI_FLOOR
 # the integrator's absolute tolerance on every scaled unknown (n_i/n_ref, M_i/m_ref, ln theta) is
 # _ATOL_PER_RTOL numerics.rtol; a number density within _NEGATIVE_ATOLS of those below zero is
 # that tolerance at work, clipped to 0 in the report; below that it is an error
@@ -337,7 +337,7 @@ def _notes(scene, phys, values, summary) -> list:
     if values["theta"] <= reporting.AT_FLOOR * phys.theta_floor:
         notes.append("theta is at numerics.theta_floor: nothing heats the particles in this uniform state "
                      "(no doublets, so no singlet-doublet slip)")
-    if scene.solids_fraction == 0.01 and scene.closures["drag"] == "koch_hill_benyahia":
-        notes.append("phi = 0.01 is the Koch-Hill-Benyahia branch point (drag jumps by 10 %); the dilute "
-                     "branch is used")
+    if scene.solids_fraction in phys.drag_jumps:   # the closure declares where it jumps
+        notes.append(f"phi = {scene.solids_fraction:g} is a branch point of the drag closure "
+                     f"{scene.closures['drag']} (Koch-Hill-Benyahia's jumps by 10 % there); the dilute branch is used")
     return notes

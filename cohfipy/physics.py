@@ -27,6 +27,11 @@ from .params import G_ACCEL, Scene
 
 DOUBLET_DIAMETER_RATIO = 2.0 ** (1.0 / 3.0)   # volume-equivalent d_2 / d_1 (docs/closures.md §1)
 
+#: a vanishing phantom volume fraction, relative to the mean solid fraction [-]: it keeps a
+#: species' momentum regular while the species is absent (no doublets at the start; no singlets
+#: once all have stuck), in the homogeneous and the field scenes alike
+PHI_FLOOR = 1e-14
+
 
 def vertical_axis(components: int) -> int:
     """Index of the vertical component in a velocity of ``components`` components (y is vertical;

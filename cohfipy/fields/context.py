@@ -12,13 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..differentiable import magnitude
+from .. import physics as physics_module
 from ..physics import Physics, Sources, pair
 from .grid import Grid
 from .state import FieldState
 
-# a vanishing phantom volume fraction keeps a species' momentum row regular while it is absent
-# (no doublets at the start, no singlets once all have stuck), as in the homogeneous scene
-PHI_FLOOR = 1e-14
+PHI_FLOOR = physics_module.PHI_FLOOR   # its one home: cohfipy.physics
 # a cell whose total solid fraction is within this (relative) of the box mean is at the box mean:
 # Case I sits at phi = 0.01 exactly, where Koch-Hill-Benyahia drag jumps by 10 %, and the
 # round-off of phi_1 + phi_2 must not split a uniform run between the two branches
