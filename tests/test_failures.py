@@ -527,9 +527,16 @@ def test_sweep_answer_does_not_depend_on_jobs(tmp_path, capsys):
 
 # ------------------------------------------------------------------ real processes: signals, pipes
 
+def _default_signals():
+    """In the child: SIGINT and SIGTERM at their defaults, whatever this process inherited (a shell
+    runs a background job with SIGINT ignored, and Python then never raises KeyboardInterrupt)."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def _cohfipy(*args, **kwargs):
     return subprocess.Popen([sys.executable, "-m", "cohfipy.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, **kwargs)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals, **kwargs)
 
 
 def _wait_for(path, timeout=30.0):

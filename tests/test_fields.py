@@ -257,8 +257,12 @@ def test_ctrl_c_keeps_a_checkpoint_that_restarts(tmp_path, signame, status, says
     riser = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models", "riser.py")
     args = ["run", riser, "--scene", "1d", "--set", "box.cells=1,8,1", "--set", "end_time=0.05",
             "--set", f"closures.drag={plugin}:slow", "--out", str(out), "--no-progress"]
+    def default_signals():   # a background job's inherited SIG_IGN would make Ctrl-C a no-op
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
     proc = subprocess.Popen([sys.executable, "-m", "cohfipy.cli", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=default_signals)
     start = time.monotonic()
     while not marker.exists():
         assert time.monotonic() - start < 60 and proc.poll() is None
