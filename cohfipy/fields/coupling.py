@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import RunError
 from . import context, energy, gas, momentum, population
 from .solvers import LINEAR_SCALE, LinearSolver
-from .state import VELOCITY_NAMES, FieldState
+from .state import SOLIDS, VELOCITY_NAMES, FieldState
 
 TARGET_SWEEPS = 6    # dt_control "target": a step converging in about this many sweeps keeps its time step
 COST_WINDOW = 5      # dt_control "cost": steps over which the sweeps per simulated second are measured
@@ -253,7 +253,7 @@ class Stepper:
         for k in range(3):
             for a in range(g.dim):
                 f = np.abs(state.flux[k][a])
-                if k < 2:
+                if k in SOLIDS:
                     f = np.where(g.upwind(alpha[k], state.flux[k][a], a) >= num.residual_fraction, f, 0.0)
                 speed = max(speed, float(np.max(f)) / g.spacing[a])
         return num.cfl / speed if speed > 0 else math.inf

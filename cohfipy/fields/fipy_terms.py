@@ -22,6 +22,7 @@ import numpy as np
 from . import energy as energy_balance
 from . import momentum as momentum_balance
 from ._fipy import fipy
+from .state import GAS, SINGLETS, SOLIDS
 
 
 def _coupling_class():
@@ -120,13 +121,13 @@ def momentum(dec: Declarations, ctx, c, flux):
                  2: [(2, -(beta_1 + beta_2)), (0, beta_1), (1, beta_2)]}
     eqs = []
     for k in range(3):
-        floor = ctx.floor if k < 2 else 0.0
+        floor = ctx.floor if k in SOLIDS else 0.0
         coeff = dec.cell(rho[k] * (ctx.alpha[k] + floor), old=rho[k] * (ctx.alpha_old[k] + floor))
         mass = [ctx.mass_flux(k, a, flux) / g.area(a) for a in range(g.dim)]
-        if k == 0:
+        if k == SINGLETS:
             shares = momentum_balance.solids_face_shares(g, momentum_balance.solids_shares(ctx.alpha))
             diffusion = dec.face(momentum_balance.singlet_viscosity(g, shares, kin.mu_s, ctx.face_coefficient))
-        elif k == 2:
+        elif k == GAS:
             diffusion = dec.face([g.face_average(ctx.alpha[2] * ctx.physics.mu_g, a) for a in range(g.dim)])
         else:
             diffusion = None

@@ -27,6 +27,7 @@ from ..params import G_ACCEL
 from .context import Context
 from .operators import BlockStencil
 from .solvers import FORCING, small_inverse
+from .state import SINGLETS, SOLIDS
 
 
 def stress_divergence(grid, u, mu, lam, c, *, laplacian, face_share=None, face_mean=None):
@@ -69,16 +70,16 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
     grad_ps = g.cell_gradient(kin.pressure, c)
     for k in range(3):
         st = blk.fields[k]
-        alpha_new = ctx.alpha[k] + (ctx.floor if k < 2 else 0.0)
-        alpha_old = ctx.alpha_old[k] + (ctx.floor if k < 2 else 0.0)
+        alpha_new = ctx.alpha[k] + (ctx.floor if k in SOLIDS else 0.0)
+        alpha_old = ctx.alpha_old[k] + (ctx.floor if k in SOLIDS else 0.0)
         st.transient((rho[k] * alpha_new, rho[k] * alpha_old), ctx.dt, st_old.u[k][c])
         st.convection([ctx.mass_flux(k, a, flux) for a in range(g.dim)], ctx.scheme)
         force = -ctx.alpha[k] * grad_p
         if vertical:   # the imposed mean gradient G and gravity (-|g| along y)
             force = force + ctx.alpha[k] * (ctx.G - rho[k] * G_ACCEL)
-        if k < 2:
+        if k in SOLIDS:
             force = force - share[k] * grad_ps
-            if k == 0:   # singlets: div(share mu grad u_1c) implicit, the rest of their share explicit
+            if k == SINGLETS:   # singlets: div(share mu grad u_1c) implicit, the rest of their share explicit
                 st.diffusion(singlet_viscosity(g, face_share, kin.mu_s, ctx.face_coefficient))
                 force = force + stress_divergence(g, st_new.u[0], kin.mu_s, kin.lambda_s, c, laplacian=False,
                                                   face_share=[f[0] for f in face_share],
@@ -185,7 +186,7 @@ def pressure_coefficients(ctx: Context, blk: BlockStencil) -> np.ndarray:
     for k in range(3):
         st = blk.fields[k]
         neighbours = sum(st.up[a] + st.down[a][g.minus[a]] for a in range(g.dim))   # <= 0
-        if ctx.vanishing is not None and k < 2:   # a row the neighbour rule replaced keeps its diagonal
+        if ctx.vanishing is not None and k in SOLIDS:   # a row the neighbour rule replaced keeps its diagonal
             neighbours = np.where(ctx.vanishing[k], 0.0, neighbours)
         blocks[:, k, k] += neighbours
     rhs = np.stack(ctx.alpha, axis=1) * ctx.grid.volume

@@ -16,6 +16,9 @@ from .grid import Grid
 
 PHASES = ("singlet", "doublet", "gas")
 VELOCITY_NAMES = ("u_1", "u_2", "u_g")
+#: the phase indices of every per-phase list (u[k], flux[k], alpha[k]), and the solid ones
+SINGLETS, DOUBLETS, GAS = 0, 1, 2
+SOLIDS = (SINGLETS, DOUBLETS)
 
 
 @dataclass
@@ -111,4 +114,4 @@ class FieldState:
                    np.array(data["p"], dtype=float), [[np.array(f) for f in fk] for fk in flux])
 
 
-__all__ = ["FieldState", "PHASES", "VELOCITY_NAMES"]
+__all__ = ["FieldState", "PHASES", "VELOCITY_NAMES", "SINGLETS", "DOUBLETS", "GAS", "SOLIDS"]
