@@ -93,21 +93,7 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
     num = scene.numerics
     stepper = Stepper(physics, grid, num, scene.options, G, phi_mean)
     writer = None
-    series: dict = {}
-    if restart is not None:
-        from . import output
-
-        arrays, meta = output.read_checkpoint(restart, output.checkpoint_meta(grid, restart_key(scene)))
-        state = FieldState.from_arrays(grid, arrays)
-        series = {k: list(np.asarray(v, dtype=float)) for k, v in meta["extra"].get("series", {}).items()}
-        if state.t >= scene.end_time * (1 - 1e-12):
-            raise InputError("--restart", restart, f"is at t = {state.t:.6g} s, not before end_time = "
-                                                   f"{scene.end_time:g} s: set a later end_time")
-    elif initial is not None:
-        state = initial
-    else:
-        state = FieldState.uniform(grid, n_1=phi_mean / physics.v_1, theta=scene.theta0, dt=num.dt_initial,
-                                   perturbation=scene.perturbation)
+    state, series = _start(scene, grid, physics, restart, initial)
     frame_times = np.linspace(0.0, scene.end_time, num.frames + 1)
     next_frame = int(np.searchsorted(frame_times, state.t - 1e-9 * scene.end_time))
     if out is not None:
@@ -197,6 +183,30 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
         writer.checkpoint(state, series)
         writer.release()
     totals["lu_fallbacks"] = sum(s.fallbacks for s in stepper.solvers.values())
+    return _result(scene, kind, grid, physics, stepper, state, series, totals, steps, time.perf_counter() - start)
+
+
+def _start(scene, grid, physics, restart, initial) -> tuple:
+    """(state, series so far) a run starts from: a checkpoint's (``restart``, validated whole),
+    the caller's ``initial`` state, or the paper's uniform start (seeded by scene.perturbation)."""
+    if restart is not None:
+        from . import output
+
+        arrays, meta = output.read_checkpoint(restart, output.checkpoint_meta(grid, restart_key(scene)))
+        state = FieldState.from_arrays(grid, arrays)
+        series = {k: list(np.asarray(v, dtype=float)) for k, v in meta["extra"].get("series", {}).items()}
+        if state.t >= scene.end_time * (1 - 1e-12):
+            raise InputError("--restart", restart, f"is at t = {state.t:.6g} s, not before end_time = "
+                                                   f"{scene.end_time:g} s: set a later end_time")
+        return state, series
+    if initial is not None:
+        return initial, {}
+    return FieldState.uniform(grid, n_1=scene.solids_fraction / physics.v_1, theta=scene.theta0,
+                              dt=scene.numerics.dt_initial, perturbation=scene.perturbation), {}
+
+
+def _result(scene, kind, grid, physics, stepper, state, series, totals, steps, wall) -> "FieldResult":
+    """The run's report (the homogeneous scene's keys plus the field's), series and statistics."""
     last = box_averages(state, physics, scene)
     t = np.asarray(series["time"])
     arrays = {k: np.asarray(v, dtype=float) for k, v in series.items() if k != "time"}
@@ -204,7 +214,6 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
                                   averaging_window=scene.options.averaging_window,
                                   floors={"theta": scene.numerics.theta_floor})
     values = summary["values"]
-    wall = time.perf_counter() - start
     rep = dict(scene=kind, name=scene.name, solids_fraction=scene.solids_fraction,
                v_a_crit=physics.v_a_crit, v_b_crit=physics.v_b_crit, end_time=scene.end_time,
                cells=list(grid.cells), steps=state.step, wall_time=wall)
