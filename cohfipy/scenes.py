@@ -32,7 +32,9 @@ def check_scene(scene: Scene, kind: str):
         check(scene, kind, warn=False)     # the field run warns as it starts (fields.run.run)
     elif kind == "auto" and scene.gas is not None:
         for candidate in ("1d", "2d") if scene.box.cells[0] > 1 else ("1d",):
-            check(scene, candidate, warn=False)
+            # memory only once auto has chosen a field (fields.run.run checks it then): a machine
+            # short of memory for the plane still runs a scene that auto keeps homogeneous
+            check(scene, candidate, warn=False, memory=False)
 
 
 def resolve(scene: Scene, kind: str):

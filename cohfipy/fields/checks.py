@@ -20,16 +20,17 @@ from .grid import Grid
 SAFE_CONVECTION = "upwind"
 
 
-def check(scene, kind: str, *, warn=True) -> Grid:
+def check(scene, kind: str, *, warn=True, memory=True) -> Grid:
     """Everything a field scene needs, checked before any work (InputError, exit 2); with ``warn``
     also a warning for each way its numerics leave the safe region (the field run warns as it
     starts; cohfipy.scenes checks quietly before it, so a warning comes once, and only from a
-    field scene that runs)."""
+    field scene that runs). ``memory``: refuse a grid whose run would need more memory than this
+    machine has available (auto's checks of the scenes it may choose leave that to the one it runs)."""
     if scene.gas is None:
         raise InputError("gas", None, "field scenes need a gas phase; a gas-free scene runs homogeneous only")
     grid = Grid.of(scene.box, kind)
     need, have = memory_needed(grid.n), memory_available()
-    if have is not None and need > have:
+    if memory and have is not None and need > have:
         most = int(max(have - BASE_BYTES, 0) / BYTES_PER_CELL)
         raise InputError("box.cells", ",".join(map(str, scene.box.cells)),
                          f"makes {grid.n:,} cells of {kind}, which need about {_bytes(need)}; this machine has "
