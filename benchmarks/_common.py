@@ -70,3 +70,15 @@ def parse(ap, argv):
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
     return args
+
+
+def run_main(main):
+    """Run a benchmark's main as a command: Ctrl-C (or SIGTERM where the benchmark turns it into
+    one) ends it with one line and exit status 130, keeping what it wrote before, not a traceback."""
+    try:
+        return main()
+    except KeyboardInterrupt:
+        print("interrupted: the results written before are kept", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 141

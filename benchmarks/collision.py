@@ -25,7 +25,7 @@ import scipy  # noqa: E402
 from cohfipy.collision import critical_velocity, hamaker_for_critical_velocity  # noqa: E402
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from _common import median_time  # noqa: E402
+from _common import median_time, run_main  # noqa: E402
 
 RESULTS = Path(__file__).resolve().parent / "results"
 CUTOFFS = (0.165e-9, 0.4e-9)                 # D_min [m]
@@ -90,4 +90,4 @@ def main():
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

@@ -27,7 +27,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import WRAPPER, machine  # noqa: E402
+from _common import WRAPPER, machine, run_main  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 CONFIGS = [("1d", "1,112,1"), ("2d", "25,112,1"), ("3d", "12,56,12"), ("3d", "25,112,25")]
@@ -151,4 +151,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

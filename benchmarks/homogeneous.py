@@ -26,7 +26,7 @@ from cohfipy import homogeneous  # noqa: E402
 from cohfipy.sweep import run_sweep  # noqa: E402
 
 sys.path.insert(0, HERE)
-from _common import median_time as timed, parse, parser  # noqa: E402
+from _common import median_time as timed, parse, parser, run_main  # noqa: E402
 
 KEYS = ("agglomerate_fraction", "entrainment_rate", "theta")
 
@@ -112,4 +112,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(run_main(main))

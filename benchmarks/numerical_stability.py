@@ -34,7 +34,7 @@ import numpy as np
 
 HERE = os.path.dirname(os.path.abspath(__file__))
 sys.path.insert(0, HERE)
-from _common import machine, parse, parser  # noqa: E402
+from _common import machine, parse, parser, run_main  # noqa: E402
 
 CASES = {0.00225: 0.1, 0.04: 0.4}   # solids fraction [-]: end time [s]
 LINEAR_LIMIT = 1e-2                 # a wave above this fraction of the mean is no longer linear
@@ -222,4 +222,4 @@ def chart(rows, path):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

@@ -26,7 +26,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine, median_time, parse, parser, time_commands  # noqa: E402
+from _common import machine, median_time, parse, parser, run_main, time_commands  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 CASE2 = os.path.join(ROOT, "models", "case2.py")
@@ -97,4 +97,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

@@ -20,7 +20,7 @@ import sys
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine, parse, parser, time_commands  # noqa: E402
+from _common import machine, parse, parser, run_main, time_commands  # noqa: E402
 
 TARGETS = {"run riser": 1.5, "bad --set": 1.0}
 
@@ -82,4 +82,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

@@ -29,7 +29,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import WRAPPER, machine, parse, parser  # noqa: E402
+from _common import WRAPPER, machine, parse, parser, run_main  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 NON_COHESIVE = ["closures.cohesion=non_cohesive", "options.mfix_gas_terms=true"]
@@ -291,4 +291,4 @@ def main(argv=None):
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

@@ -24,7 +24,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine, parse, parser  # noqa: E402
+from _common import machine, parse, parser, run_main  # noqa: E402
 
 RULES = ("drag", "neighbour", "none")
 SETS = ["solids_fraction=0.01", "cohesion.v_a_crit=0.0034", "numerics.frames=1"]
@@ -120,4 +120,4 @@ def argparse_hidden():
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_main(main))

@@ -409,3 +409,60 @@ def test_a_massless_phase_chattering_between_sweeps_does_not_hold_a_step():
     gas = [[c.copy() for c in uk] for uk in old]
     gas[2][0][2] += 0.003
     assert coupling.velocity_change(gas, old, alpha, 1e-6) == pytest.approx(0.003 / 0.303, rel=1e-12)  # of the new max
+
+
+def test_a_sparse_phase_counts_by_the_volume_flux_its_change_moves():
+    """A solid phase's velocity change counts in proportion to its share of its own mean volume
+    fraction, up to 1: where phi_2 is a tenth of its mean a jump counts a tenth, where it is at or
+    above its mean it counts whole (the measure of the flux an unconverged velocity moves)."""
+    n = 4
+    alpha = (np.full(n, 0.01), np.array([1e-4, 1e-4, 1e-5, 1.9e-4]), np.full(n, 0.99))   # <phi_2> = 1e-4
+    old = [[np.full(n, 0.1)], [np.full(n, 0.1)], [np.full(n, 1.0)]]
+    new = [[c.copy() for c in uk] for uk in old]
+    new[1][0][2] += 0.01                     # a tenth of the mean: (1e-5 / 1e-4) x 0.01 / 1 m/s
+    assert coupling.velocity_change(new, old, alpha, 1e-6) == pytest.approx(1e-3, rel=1e-12)
+    new[1][0][3] += 0.002                    # above the mean: the whole 0.002 / 1 m/s
+    assert coupling.velocity_change(new, old, alpha, 1e-6) == pytest.approx(2e-3, rel=1e-12)
+
+
+PLANE = __import__("os").path.join(ROOT, "tests", "data", "plane_phi001_t034.npz")
+
+
+def _plane_steps(monkeypatch, contraction, steps=4, dt=5e-5):
+    """``steps`` steps of ``dt`` from the structured 2-D plane at phi = 0.01 (PLANE, the state at
+    t = 0.336 s of the seeded 25 x 112 run), with solvers.CONTRACTION set to ``contraction``;
+    returns the end state and the Krylov iterations of each equation."""
+    from cohfipy.fields import solvers
+
+    monkeypatch.setattr(solvers, "CONTRACTION", contraction)
+    model = cf.load_model(__import__("os").path.join(ROOT, "models", "riser.py"))
+    scene = cf.apply_settings(model.scene, {"solids_fraction": 0.01, "cohesion.v_a_crit": 0.0034})
+    grid = Grid.of(scene.box, "2d")
+    phys = Physics(scene)
+    st = FieldState.from_arrays(grid, dict(np.load(PLANE)))
+    stepper = coupling.Stepper(phys, grid, scene.numerics, scene.options, phys.mean_pressure_gradient(0.01), 0.01)
+    for _ in range(steps):
+        st, _ = stepper.step(st, dt)
+    return st, {k: s.total_iterations for k, s in stepper.solvers.items()}, phys
+
+
+def test_inexact_early_solves_give_the_converged_step_of_exact_ones(monkeypatch):
+    """Solves that cut the current residual a hundredfold (solvers.CONTRACTION = 0.01) instead of
+    to 1e-8 of the equation end each step of the structured 2-D plane where the exact ones do, to
+    within the sweep tolerance (1e-4 of the largest speed, of n_1 + 2 n_2, of theta) over four
+    steps (measured: 8e-6 of the speed), and spend fewer Krylov iterations on momentum and granular
+    energy (measured: 0.57 and 0.56 of the exact solves')."""
+    exact, its_exact, phys = _plane_steps(monkeypatch, 0.0)
+    inexact, its, _ = _plane_steps(monkeypatch, 0.01)
+    speed = max(float(np.max(np.abs(c))) for uk in exact.u for c in uk)
+    for k in range(3):
+        for c in range(2):
+            assert np.max(np.abs(inexact.u[k][c] - exact.u[k][c])) < 1e-4 * speed
+    q, q_exact = inexact.n_1 + 2 * inexact.n_2, exact.n_1 + 2 * exact.n_2
+    assert np.max(np.abs(q - q_exact)) < 1e-4 * np.max(q_exact)
+    assert np.max(np.abs(inexact.theta - exact.theta)) < 1e-4 * np.max(exact.theta)
+    # particles are conserved by either to round-off: the volume is the start's
+    start = FieldState.from_arrays(exact.grid, dict(np.load(PLANE)))
+    assert np.sum(q) == pytest.approx(np.sum(start.n_1 + 2 * start.n_2), rel=1e-12)
+    for name in ("momentum", "energy"):
+        assert its[name] < 0.8 * its_exact[name], (name, its, its_exact)

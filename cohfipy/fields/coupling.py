@@ -125,7 +125,7 @@ class Stepper:
         change_u = velocity_change(u, it.u, ctx.alpha, num.residual_fraction)
         it.u, it.flux, it.p = u, face, p
         theta, clip_t, res_e, _ = energy.solve(ctx, face, self.solvers["energy"],
-                                               stress_work=self.options.stress_work)
+                                               stress_work=self.options.stress_work, tolerance=linear)
         change_t = _change(theta, it.theta)
         it.theta = theta
         residuals = dict(momentum=res_m, continuity=res_cont, energy=res_e, population_change=change_n,
@@ -335,14 +335,21 @@ def _change(new, old, *, scale=None):
 
 
 def velocity_change(new, old, alpha, residual_fraction) -> float:
-    """The largest change of a velocity over a sweep, relative to the largest speed [-], counted
-    only where the phase carries mass (the gas everywhere; a solid where its fraction is at least
-    numerics.residual_fraction), like the CFL limit: a phase with next to nothing in a cell can
-    chatter there between sweeps without moving anything, and that chatter stalled the steps of
-    the structured 2-D plane at phi = 0.01 (velocity_change 1e-3 to 4e-2, retried down to 1e-5 s)."""
-    carries = [alpha[0] >= residual_fraction, alpha[1] >= residual_fraction, np.ones_like(alpha[2], dtype=bool)]
-    speed = max(float(np.max(np.abs(c[carries[k]]), initial=0.0)) for k, uk in enumerate(new) for c in uk) + 1e-12
-    change = max(float(np.max(np.abs(n - o)[carries[k]], initial=0.0))
+    """The largest change of a velocity over a sweep, relative to the largest speed [-], each cell
+    counted by the volume flux the change moves: a solid phase's change is weighted by
+    min(1, alpha_k / <alpha_k>) (the gas's by 1), and not counted where the phase is below
+    numerics.residual_fraction, as in the CFL limit. Where a phase holds at least its mean fraction
+    this is its velocity change; where it holds a thousandth of it, an error of a thousand times
+    the tolerance moves what a converged cell's error would. A phase with next to nothing in a cell
+    can chatter there between sweeps without moving anything: below the residual fraction that
+    chatter stalled the structured 2-D plane at phi = 0.01 (velocity_change 1e-3 to 4e-2, retried
+    down to 1e-5 s); just above it (doublets at phi_2 = 3e-6 beside singlets at 2e-3, flipping
+    between two values every sweep) it still held that plane's step near 6e-5 s."""
+    weights = [np.where(alpha[k] >= residual_fraction, np.minimum(1.0, alpha[k] / max(float(np.mean(alpha[k])),
+                                                                                        1e-300)), 0.0)
+               for k in SOLIDS] + [np.ones_like(alpha[2])]
+    speed = max(float(np.max(np.abs(c)[weights[k] > 0.0], initial=0.0)) for k, uk in enumerate(new) for c in uk) + 1e-12
+    change = max(float(np.max(weights[k] * np.abs(n - o), initial=0.0))
                  for k, (nk, ok) in enumerate(zip(new, old)) for n, o in zip(nk, ok))
     return change / speed
 

@@ -23,6 +23,7 @@ import numpy as np
 
 from .context import Context
 from .operators import Stencil
+from .solvers import sweep_atol
 
 
 def production(ctx: Context, *, stress_work="dissipative"):
@@ -83,17 +84,21 @@ def assemble(ctx: Context, flux, *, stress_work="dissipative") -> Stencil:
     return st
 
 
-def solve(ctx: Context, flux, solver, *, stress_work="dissipative"):
+def solve(ctx: Context, flux, solver, *, stress_work="dissipative", tolerance=0.0):
+    """New theta [m^2 s^-2], the cells clipped to the floor, the relative residual of the current
+    iterate and the solve info. ``tolerance``: the linear residual scale, as in momentum.solve
+    (0: the solver's own numerics.linear_rtol only)."""
     st = assemble(ctx, flux, stress_work=stress_work)
     a = st.matrix()
     floor = ctx.physics.theta_floor
     r = st.residual(ctx.state.theta)
+    atol = sweep_atol(tolerance, float(np.linalg.norm(st.rhs)), float(np.linalg.norm(r))) if tolerance else 0.0
     # a cell held at the floor whose equation would take theta lower still satisfies the bounded
     # problem (its bound is active): its residual is not a lack of convergence (without this one
     # clipped cell left a residual of ~1e-6 that no step could get under, whatever its dt)
     r = np.where((ctx.state.theta <= floor) & (r < 0.0), 0.0, r)
     residual = float(np.linalg.norm(r) / (np.linalg.norm(st.rhs) or 1.0))
-    theta, info = solver.solve(a, st.rhs, ctx.state.theta, where=" (granular energy)")
+    theta, info = solver.solve(a, st.rhs, ctx.state.theta, where=" (granular energy)", atol=atol)
     clipped = int(np.sum(theta < floor))
     return np.maximum(theta, floor), clipped, residual, info
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from .context import Context
 from .operators import Stencil
-from .solvers import FORCING
+from .solvers import sweep_atol
 
 
 def face_velocities(ctx: Context, u, d, p) -> list:
@@ -48,8 +48,8 @@ def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0, tolerance=0.0):
     """Solve the pressure correction; returns corrected (u, flux), the new p, the relative
     continuity residual before the correction and the solve info. ``tolerance``: the linear
     residual scale (numerics.sweep_tolerance, at most solvers.LINEAR_SCALE): the solve leaves an
-    imbalance of at most solvers.FORCING of it (in the L1
-    measure of the continuity residual, via |r|_1 <= sqrt(N) |r|_2)."""
+    imbalance of at most solvers.FORCING of it (in the L1 measure of the continuity residual, via
+    |r|_1 <= sqrt(N) |r|_2), or of solvers.CONTRACTION of the imbalance it corrects."""
     g = ctx.grid
     m = imbalance(ctx, flux)
     scale = sum(np.sum(np.abs(ctx.face_alpha(k, a, flux) * flux[k][a])) * g.area(a)
@@ -59,7 +59,7 @@ def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0, tolerance=0.0):
     st = Stencil(g).diffusion(coeff)
     st.rhs = -m
     p_corr, info = solver.solve(st.matrix(), st.rhs, where=" (pressure correction)",
-                                atol=FORCING * tolerance * scale / np.sqrt(g.n))
+                                atol=sweep_atol(tolerance, scale / np.sqrt(g.n), float(np.linalg.norm(m))))
     new_flux = [[flux[k][a] - g.face_average(d[k], a) * g.face_gradient(p_corr, a) for a in range(g.dim)]
                 for k in range(3)]
     new_u = [[u[k][c] - d[k] * g.cell_gradient(p_corr, c) for c in range(g.dim)] for k in range(3)]

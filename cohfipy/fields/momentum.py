@@ -26,7 +26,7 @@ import numpy as np
 from ..params import G_ACCEL
 from .context import Context
 from .operators import BlockStencil
-from .solvers import FORCING, small_inverse
+from .solvers import small_inverse, sweep_atol
 from .state import SINGLETS, SOLIDS
 
 
@@ -200,8 +200,8 @@ def solve(ctx: Context, c: int, flux, solver, *, tolerance=0.0, coefficients=Tru
     """Predicted velocities (u_1, u_2, u_g) of component c, the PEA coefficients d (None unless
     ``coefficients``: one component's are enough) and the solve info. ``tolerance``: the linear
     residual scale (numerics.sweep_tolerance, at most solvers.LINEAR_SCALE); the solve leaves a
-    residual of at most solvers.FORCING of it relative to
-    the equation's size, the measure the sweep judges."""
+    residual of at most solvers.FORCING of it relative to the equation's size (the measure the
+    sweep judges), or of solvers.CONTRACTION of the current iterate's (solvers.sweep_atol)."""
     blk = assemble(ctx, c, flux)
     x0 = np.stack([ctx.state.u[k][c] for k in range(3)], axis=1).ravel()
     a = blk.matrix()
@@ -210,7 +210,7 @@ def solve(ctx: Context, c: int, flux, solver, *, tolerance=0.0, coefficients=Tru
     # with no force, horizontal at rest, has |b| ~ 0: the caller normalises over all components)
     residual = (float(np.linalg.norm(b - a @ x0)), float(np.linalg.norm(b)) + float(np.linalg.norm(a @ x0)))
     x, info = solver.solve(a, b, x0, blocks=blk.local_blocks(), where=f" (momentum, component {c})",
-                           atol=FORCING * tolerance * residual[1])
+                           atol=sweep_atol(tolerance, residual[1], residual[0]))
     x = x.reshape(-1, 3)
     return [x[:, k] for k in range(3)], pressure_coefficients(ctx, blk) if coefficients else None, residual, info
 

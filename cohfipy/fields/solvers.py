@@ -48,6 +48,19 @@ FORCING = 0.01
 #: a seeded 2-D mode at 1e-4 of n_1 grew 25 % too fast with solves left at 0.01 x 1e-4 (its growth
 #: is right with sweeps to 1e-4 and solves to 0.01 x 1e-6: tests/test_stability_fields.py)
 LINEAR_SCALE = 1e-6
+#: a linear solve inside a sweep need not cut the residual of the current iterate by more than
+#: this factor (the inexact-Newton forcing term of Eisenstat and Walker, held constant): in the
+#: first sweeps of a step, whose residuals are ~1e-2 of the equation, a solve to FORCING x
+#: LINEAR_SCALE only refines what the next sweep's new coefficients change anyway. Near
+#: convergence the residual is small and FORCING x LINEAR_SCALE binds again (``sweep_atol``)
+CONTRACTION = 0.01
+
+
+def sweep_atol(tolerance: float, scale: float, residual: float) -> float:
+    """The absolute tolerance [units of the equation's right side] of a linear solve inside a
+    sweep: the larger of FORCING x ``tolerance`` x ``scale`` (the equation's size, in the measure
+    the sweep judges) and CONTRACTION x ``residual`` (|b - A x0| of the current iterate)."""
+    return max(FORCING * tolerance * scale, CONTRACTION * residual)
 
 
 @dataclass
@@ -275,4 +288,5 @@ class LinearSolver:
         return x, info
 
 
-__all__ = ["LinearSolver", "Banded", "SolveInfo", "METHODS", "FORCING", "LINEAR_SCALE", "BANDED_LIMIT", "small_inverse"]
+__all__ = ["LinearSolver", "Banded", "SolveInfo", "METHODS", "FORCING", "LINEAR_SCALE", "CONTRACTION", "BANDED_LIMIT",
+           "small_inverse", "sweep_atol"]
