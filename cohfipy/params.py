@@ -275,7 +275,7 @@ SOLVER_METHODS = ("auto", "banded", "cg-rs", "gmres-sa", "gmres-bj", "direct")  
 
 #: the numerics.* settings only a field scene reads (the homogeneous scene ignores them)
 FIELD_NUMERICS = ("dt_initial", "dt_max", "dt_min", "cfl", "dt_control", "residual_fraction", "vanishing",
-                  "face_coefficients", "sweeps", "sweep_tolerance", "stall_tolerance", "linear_rtol",
+                  "face_coefficients", "flip_relaxation", "sweeps", "sweep_tolerance", "stall_tolerance", "linear_rtol",
                   "pressure_solver", "transport_solver", "pressure_relaxation", "convection", "assembly", "frames",
                   "checkpoint_every")
 
@@ -340,6 +340,11 @@ class Numerics:
     #: by decades between a plug and the void beside it, and the arithmetic mean drove the void's
     #: granular energy away (docs/fields.md)
     face_coefficients: str = "harmonic"
+    #: where a sweep's change of a solid phase's face flux reverses the previous sweep's, the next
+    #: sweep takes this fraction of it [-] (1: none). A sparse phase's face velocity can flip
+    #: between two values every sweep, growing, and stall a step: 0.5 removed every retry of the
+    #: structured 2-D plane's 0.02 s window without moving its answer (docs/fields.md)
+    flip_relaxation: float = 0.5
     sweeps: int = 40               #: most outer iterations (sweeps) per time step [-]
     #: every relative residual below this (after at least two sweeps) ends a step's sweeps [-];
     #: 1e-4 gave the structured 1-D column at phi = 0.04 the time averages of 1e-6 within their
@@ -393,6 +398,7 @@ class Numerics:
         _check(self, "numerics.", "stall_tolerance", 0.0, 1e-1)
         _check(self, "numerics.", "linear_rtol", 1e-15, 1e-3, low_open=True)
         _check(self, "numerics.", "pressure_relaxation", 0.0, 1.0, low_open=True)
+        _check(self, "numerics.", "flip_relaxation", 0.0, 1.0, low_open=True)
         if self.dt_control not in ("cost", "target"):
             raise InputError("numerics.dt_control", self.dt_control, "must be one of cost, target")
         _check(self, "numerics.", "residual_fraction", 0.0, 1e-2, low_open=True)

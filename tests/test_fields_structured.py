@@ -425,25 +425,34 @@ def test_a_sparse_phase_counts_by_the_volume_flux_its_change_moves():
     assert coupling.velocity_change(new, old, alpha, 1e-6) == pytest.approx(2e-3, rel=1e-12)
 
 
-PLANE = __import__("os").path.join(ROOT, "tests", "data", "plane_phi001_t034.npz")
+PLANE = __import__("os").path.join(ROOT, "tests", "data", "plane_phi001_t0341.npz")
+
+
+def plane_stepper(**sets):
+    """A Stepper of the seeded 25 x 112 plane at phi = 0.01, v_a,crit = 0.34 cm/s, and its state
+    at t = 0.341 s (PLANE: structured, doublets down to phi_2 ~ 1e-6 in the dilute cells; the
+    step of ``PLANE_DT`` from it is one the run retried, see test_a_flipping_face_flux_is_relaxed)."""
+    model = cf.load_model(__import__("os").path.join(ROOT, "models", "riser.py"))
+    scene = cf.apply_settings(model.scene, {"solids_fraction": 0.01, "cohesion.v_a_crit": 0.0034, **sets})
+    grid = Grid.of(scene.box, "2d")
+    phys = Physics(scene)
+    start = FieldState.from_arrays(grid, dict(np.load(PLANE)))
+    return coupling.Stepper(phys, grid, scene.numerics, scene.options, phys.mean_pressure_gradient(0.01), 0.01), start
+
+
+PLANE_DT = float(np.load(PLANE)["dt"])
 
 
 def _plane_steps(monkeypatch, contraction, steps=4, dt=5e-5):
-    """``steps`` steps of ``dt`` from the structured 2-D plane at phi = 0.01 (PLANE, the state at
-    t = 0.336 s of the seeded 25 x 112 run), with solvers.CONTRACTION set to ``contraction``;
+    """``steps`` steps of ``dt`` from PLANE with solvers.CONTRACTION set to ``contraction``;
     returns the end state and the Krylov iterations of each equation."""
     from cohfipy.fields import solvers
 
     monkeypatch.setattr(solvers, "CONTRACTION", contraction)
-    model = cf.load_model(__import__("os").path.join(ROOT, "models", "riser.py"))
-    scene = cf.apply_settings(model.scene, {"solids_fraction": 0.01, "cohesion.v_a_crit": 0.0034})
-    grid = Grid.of(scene.box, "2d")
-    phys = Physics(scene)
-    st = FieldState.from_arrays(grid, dict(np.load(PLANE)))
-    stepper = coupling.Stepper(phys, grid, scene.numerics, scene.options, phys.mean_pressure_gradient(0.01), 0.01)
+    stepper, st = plane_stepper()
     for _ in range(steps):
         st, _ = stepper.step(st, dt)
-    return st, {k: s.total_iterations for k, s in stepper.solvers.items()}, phys
+    return st, {k: s.total_iterations for k, s in stepper.solvers.items()}, None
 
 
 def test_inexact_early_solves_give_the_converged_step_of_exact_ones(monkeypatch):
@@ -452,7 +461,7 @@ def test_inexact_early_solves_give_the_converged_step_of_exact_ones(monkeypatch)
     within the sweep tolerance (1e-4 of the largest speed, of n_1 + 2 n_2, of theta) over four
     steps (measured: 8e-6 of the speed), and spend fewer Krylov iterations on momentum and granular
     energy (measured: 0.57 and 0.56 of the exact solves')."""
-    exact, its_exact, phys = _plane_steps(monkeypatch, 0.0)
+    exact, its_exact, _ = _plane_steps(monkeypatch, 0.0)
     inexact, its, _ = _plane_steps(monkeypatch, 0.01)
     speed = max(float(np.max(np.abs(c))) for uk in exact.u for c in uk)
     for k in range(3):
@@ -462,7 +471,49 @@ def test_inexact_early_solves_give_the_converged_step_of_exact_ones(monkeypatch)
     assert np.max(np.abs(q - q_exact)) < 1e-4 * np.max(q_exact)
     assert np.max(np.abs(inexact.theta - exact.theta)) < 1e-4 * np.max(exact.theta)
     # particles are conserved by either to round-off: the volume is the start's
-    start = FieldState.from_arrays(exact.grid, dict(np.load(PLANE)))
+    start = plane_stepper()[1]
     assert np.sum(q) == pytest.approx(np.sum(start.n_1 + 2 * start.n_2), rel=1e-12)
     for name in ("momentum", "energy"):
         assert its[name] < 0.8 * its_exact[name], (name, its, its_exact)
+
+
+def test_relax_flips_by_hand():
+    """Half of a solid face flux's change where it reverses the last sweep's, the whole change
+    elsewhere, the gas's always whole, and nothing on a step's first sweep."""
+    n = 3
+    old = [[np.zeros(n)], [np.zeros(n)], [np.zeros(n)]]
+    face = [[np.array([1.0, -1.0, 2.0])], [np.array([0.5, 0.5, 0.0])], [np.array([1.0, -1.0, 1.0])]]
+    previous = [[np.array([-1.0, -1.0, 0.0])], [np.array([1.0, -2.0, 1.0])], [np.array([-1.0, 1.0, -1.0])]]
+    out, change = coupling.relax_flips(face, old, previous, 0.5)
+    np.testing.assert_array_equal(out[0][0], [0.5, -1.0, 2.0])     # flipped, kept, no previous change
+    np.testing.assert_array_equal(out[1][0], [0.5, 0.25, 0.0])
+    np.testing.assert_array_equal(out[2][0], face[2][0])            # the gas: whole
+    np.testing.assert_array_equal(change[0][0], out[0][0] - old[0][0])
+    first, _ = coupling.relax_flips(face, old, None, 0.5)
+    assert first is face
+
+
+def test_a_flipping_face_flux_is_relaxed_and_the_step_converges_to_the_same_answer():
+    """The step of PLANE_DT from PLANE is one the 2-D run retried: a doublet face flux beside a
+    cell holding phi_2 = 3e-6 flips between two values every sweep, growing, and the step stalls.
+    Relaxing flips (numerics.flip_relaxation = 0.5) converges it in a few sweeps; the answer is
+    the fixed point of the sweeps, not of the relaxation: with 0.5 and 0.75, each swept until its
+    changes are below 1e-6, the two states agree to 3e-5 of the largest speed, of n_1 + 2 n_2 and
+    of theta (a change of 1e-6 per sweep leaves up to 1e-6 / (1 - rho) of error at a contraction
+    rho per sweep; 0.75 converges at rho up to ~0.9 on this step. Measured: 3.9e-6)."""
+    stepper, start = plane_stepper(**{"numerics.flip_relaxation": 1.0})
+    with pytest.raises(coupling.NotConverged, match="stalled"):
+        stepper.step(start, PLANE_DT)
+    stepper, _ = plane_stepper()
+    _, stats = stepper.step(start, PLANE_DT)
+    assert stats.sweeps <= 8
+    ends = []
+    for relaxation in (0.5, 0.75):
+        stepper, _ = plane_stepper(**{"numerics.flip_relaxation": relaxation, "numerics.sweep_tolerance": 1e-6})
+        ends.append(stepper.step(start, PLANE_DT)[0])
+    a, b = ends
+    speed = max(float(np.max(np.abs(c))) for uk in a.u for c in uk)
+    assert max(float(np.max(np.abs(a.u[k][c] - b.u[k][c]))) for k in range(3) for c in range(2)) < 3e-5 * speed
+    q_a, q_b = a.n_1 + 2 * a.n_2, b.n_1 + 2 * b.n_2
+    assert np.max(np.abs(q_a - q_b)) < 3e-5 * np.max(q_a)
+    assert np.max(np.abs(a.theta - b.theta)) < 3e-5 * np.max(a.theta)

@@ -62,6 +62,7 @@ class StepStats:
     seconds: float = 0.0
     limit: str = ""                                 # what set the next time step (LIMITS)
     stalled_at: float = 0.0                         # > 0: accepted stalled at this worst residual
+    flux_change: list = None                        # the last sweep's change of the solids' face fluxes
 
 
 class NotConverged(Exception):
@@ -123,6 +124,7 @@ class Stepper:
         u, face, p, res_cont, _ = gas.correct(ctx, u_star, face, d, self.solvers["pressure"],
                                               relaxation=num.pressure_relaxation, tolerance=linear)
         change_u = velocity_change(u, it.u, ctx.alpha, num.residual_fraction)
+        face, stats.flux_change = relax_flips(face, it.flux, stats.flux_change, num.flip_relaxation)
         it.u, it.flux, it.p = u, face, p
         theta, clip_t, res_e, _ = energy.solve(ctx, face, self.solvers["energy"],
                                                stress_work=self.options.stress_work, tolerance=linear)
@@ -180,6 +182,7 @@ class Stepper:
                 for k in range(3)]
         u = [[u_star[k][c] - d[k] * g.cell_gradient(p_corr, c) for c in range(g.dim)] for k in range(3)]
         change_u = velocity_change(u, it.u, ctx.alpha, self.numerics.residual_fraction)
+        face, stats.flux_change = relax_flips(face, it.flux, stats.flux_change, self.numerics.flip_relaxation)
         p = it.p + self.numerics.pressure_relaxation * p_corr
         it.u, it.flux, it.p = u, face, p - np.mean(p)
         theta = fipy_terms.solve_energy(dec, ctx, face, stress_work=self.options.stress_work, solver=self.fipy_solver)
@@ -334,6 +337,29 @@ def _change(new, old, *, scale=None):
     return float(np.max(np.abs(new - old)) / scale)
 
 
+def relax_flips(face, old, previous, relaxation) -> tuple:
+    """(face fluxes to carry into the next sweep, their change over this sweep) [m/s]. On each
+    face of each solid phase where this sweep's change of the flux reverses the sign of the last
+    sweep's (``previous``; None on a step's first sweep) only ``relaxation`` of it is taken (the
+    gas's fluxes, which carry the volume constraint just solved, are kept whole). An iteration
+    flipping between two values there, with a factor below -1 per sweep, then contracts: a factor
+    lambda becomes 1 - relaxation (1 - lambda), -0.03 for lambda = -1.05 at 0.5; a face converging
+    monotonically is left alone. Where the iteration converges the changes vanish, so the answer
+    is the unrelaxed one; what it moves between sweeps is conserved as any flux is (the population
+    and momentum balances are conservative for whatever face fluxes they are given)."""
+    change = [[face[k][a] - old[k][a] for a in range(len(face[k]))] for k in range(3)]
+    if previous is None or relaxation >= 1.0:
+        return face, change
+    out = [list(fk) for fk in face]
+    for k in SOLIDS:
+        for a in range(len(face[k])):
+            flip = change[k][a] * previous[k][a] < 0.0
+            if flip.any():
+                out[k][a] = np.where(flip, old[k][a] + relaxation * change[k][a], face[k][a])
+                change[k][a] = out[k][a] - old[k][a]
+    return out, change
+
+
 def velocity_change(new, old, alpha, residual_fraction) -> float:
     """The largest change of a velocity over a sweep, relative to the largest speed [-], each cell
     counted by the volume flux the change moves: a solid phase's change is weighted by
@@ -354,4 +380,4 @@ def velocity_change(new, old, alpha, residual_fraction) -> float:
     return change / speed
 
 
-__all__ = ["Stepper", "StepStats", "NotConverged", "LIMITS"]
+__all__ = ["Stepper", "StepStats", "NotConverged", "LIMITS", "relax_flips", "velocity_change"]
