@@ -86,3 +86,26 @@ def test_small_inverses_equal_numpy(m):
     blocks[7] = 0.0
     with pytest.raises(np.linalg.LinAlgError):
         solvers.small_inverse(blocks)
+
+
+def test_banded_lu_equals_sparse_lu_and_refuses_a_singular_matrix():
+    """The banded LU (LAPACK gbsv on the reverse-Cuthill-McKee band) solves a periodic 3-phase
+    1-D block system as a sparse LU does, and a singular matrix raises LinAlgError (which the
+    stepper retries with a smaller step), not a wrong answer."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    rng = np.random.default_rng(5)
+    n, m = 40, 3
+    blocks = sp.block_diag([rng.normal(size=(m, m)) + 6 * np.eye(m) for _ in range(n)])
+    shift = sp.kron(sp.diags([np.ones(n - 1), np.ones(1)], [1, -(n - 1)]), -np.eye(m))   # periodic neighbour
+    a = sp.csr_matrix(blocks + shift + shift.T)
+    b = rng.normal(size=n * m)
+    band = solvers.Banded(a)
+    assert band.width < n * m // 4                           # the periodic wrap reordered into a band
+    np.testing.assert_allclose(band.solve(a, b, False), spla.spsolve(sp.csc_matrix(a), b), rtol=1e-10, atol=1e-12)
+    dense = a.toarray()
+    dense[1] = dense[0]                                      # two equal rows
+    singular = sp.csr_matrix(dense)
+    with pytest.raises(np.linalg.LinAlgError):
+        solvers.Banded(singular).solve(singular, b, False)

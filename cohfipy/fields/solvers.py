@@ -30,6 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.linalg.lapack import get_lapack_funcs
 
 from ..errors import RunError
 from ..params import SOLVER_METHODS as METHODS
@@ -113,6 +114,9 @@ def _direct(a, b, singular):
     return x - x.mean() if singular else x
 
 
+_gbsv = get_lapack_funcs("gbsv", (np.zeros(1),))
+
+
 class Banded:
     """A sparsity pattern reordered to a band (reverse Cuthill-McKee) and where each stored entry
     of a CSR matrix of that pattern lands in LAPACK's banded storage."""
@@ -146,19 +150,21 @@ class Banded:
     def solve(self, a: sp.csr_matrix, b: np.ndarray, singular: bool) -> np.ndarray:
         """x with A x = b (``singular``: as :func:`_direct`, the first equation replaced by x_0 = 0
         and the mean removed)."""
-        from scipy.linalg import solve_banded
-
         data, b = a.data, b
         if singular:
             data = data.copy()
             data[self.first_row] = np.where(a.indices[self.first_row] == 0, 1.0, 0.0)
             b = b.copy()
             b[0] = 0.0
-        band = np.zeros((self.lower + self.upper + 1, a.shape[0]))
-        band[self.slot] = data
+        # LAPACK's gbsv directly: scipy's solve_banded around it cost ~0.1 ms of checks per call,
+        # a tenth of a 1-D sweep's four solves. Its storage has kl extra rows for the LU's fill-in
+        band = np.zeros((2 * self.lower + self.upper + 1, a.shape[0]))
+        band[self.slot[0] + self.lower, self.slot[1]] = data
+        _, _, y, info = _gbsv(self.lower, self.upper, band, b[self.perm], overwrite_ab=True, overwrite_b=True)
+        if info != 0:
+            raise np.linalg.LinAlgError(f"singular banded matrix (LAPACK gbsv info {info})")
         x = np.empty_like(b)
-        x[self.perm] = solve_banded((self.lower, self.upper), band, b[self.perm], overwrite_ab=True,
-                                    check_finite=False)
+        x[self.perm] = y
         return x - x.mean() if singular else x
 
 
