@@ -381,6 +381,19 @@ def test_e_eff_mean_beyond_kve_range():
     assert_rel(e, 0.97 * np.sqrt(np.pi / (8 * z)), 1e-6)
 
 
+def test_e_eff_mean_is_continuous_where_it_switches_to_the_expansion():
+    """Either side of the switch to the large-z expansion (z = 2e5) the two forms agree to the
+    closed form's cancellation error (eps 2z ~ 1e-10), and the real path's Bessel functions (Cephes
+    k0e/k1e) equal the complex path's (AMOS kve) to round-off and that cancellation."""
+    switch = cohesion._LARGE_Z
+    below = cohesion.e_eff_mean(1.0, math.sqrt(8 * switch * (1 - 1e-12)), 1.0)
+    above = cohesion.e_eff_mean(1.0, math.sqrt(8 * switch * (1 + 1e-12)), 1.0)
+    assert_rel(below, above, 1e-9)
+    for z in (1e-3, 0.7, 30.0, 5e3, 1e5):
+        cephes, amos = cohesion._k1e_minus_k0e(np.float64(z)), cohesion._k1e_minus_k0e(np.complex128(z))
+        assert_rel(amos.real, cephes, 1e-13 * max(1.0, 2 * z))   # both cancel to ~eps 2z at large z
+
+
 def test_e_eff_mean_decreases_with_cohesion():
     z = np.logspace(-3, 2, 30)
     e = cohesion.e_eff_mean(1e-4, np.sqrt(8e-4 * z), 0.97)

@@ -8,7 +8,8 @@ an i-j pair is sigma2_ij = T_s (X_i + X_j): sigma2_11 = 2 theta, sigma2_12 = 1.3
 
 A cohesion closure has the signature ``cohesion(theta, v_a_crit, v_b_crit, e_int) -> CohesionFactors``.
 
-Complex-step safe (cohfipy.differentiable): ``scipy.special.kve`` takes complex arguments, the
+Complex-step safe (cohfipy.differentiable): ``scipy.special.kve`` takes complex arguments (real
+ones go to the faster k0e/k1e), the
 non-cohesive z = 0 case is decided on Re(z), and complex input returns the real evaluation as real
 part, exactly.
 """
@@ -17,7 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.special import kve
+from scipy.special import k0e, k1e, kve
 
 from ..differentiable import exact_real_part, float_dtype, is_complex, real
 from ..errors import InputError
@@ -58,28 +59,37 @@ def e_eff_mean(theta, v_a_crit, e_int):
 
     Average of e_eff(v) = e_int sqrt(1 - v_a^2/v^2) over the non-sticking (v > v_a) Rayleigh impacts
     (docs/closures.md §6). Limits: z -> 0 gives e_int; z -> inf gives e_int sqrt(pi/(8 z)).
-    Beyond the range of scipy's kve (AMOS returns NaN for z > 2^30 - 1/2, i.e. theta < 1.3e-15 m^2/s^2
-    at v_a = 0.34 cm/s) the large-z expansion sqrt(pi/(8z)) (1 - 3/(8z) + 45/(128 z^2)) is used, exact
-    to double there (next term 0.51/z^3 < 1e-27); every value kve gives is kept.
+    The scaled Bessel functions are Cephes' k0e/k1e for real z (a quarter of the time of AMOS's kve,
+    which complex z needs: a 3-D field sweep called this for 70 000 cells in 36 ms). Above
+    z = _LARGE_Z (theta < 7e-12 m^2/s^2 at v_a = 0.34 cm/s) the large-z expansion
+    sqrt(pi/(8z)) (1 - 3/(8z) + 45/(128 z^2)) is used, exact to double there (next term
+    0.51/z^3 < 7e-17), where K1 - K0 would cancel to ~eps 2z (4e-11); kve has no value at all
+    beyond z ~ 1.07e9.
     """
     z = np.square(v_a_crit) / (8.0 * theta)
     x = real(z)
-    # non-cohesive z = 0: z K1 -> 1 and z K0 -> 0; kve is accurate for any z > 0 up to its range
+    # non-cohesive z = 0: z K1 -> 1 and z K0 -> 0
     if z.ndim == 0:   # (np.square made z a numpy scalar or array; np.ndim would cost 0.27 us)
         if x == 0.0:   # (+ 0 z: a complex step in theta alone still gives a complex result)
             return e_int * (1.0 + 0.0 * z) if is_complex(z) else e_int * 1.0
-        closed = z * (kve(1, z) - kve(0, z))
-        return e_int * (_e_eff_large_z(z) if x > _KVE_LARGE_Z and closed != closed else closed)  # NaN
+        return e_int * (_e_eff_large_z(z) if x > _LARGE_Z else z * _k1e_minus_k0e(z))
     zero = x == 0.0
-    zs = np.where(zero, 1.0, z)
-    closed = zs * (kve(1, zs) - kve(0, zs))
-    beyond = np.isnan(closed) & (x > _KVE_LARGE_Z)
-    if np.any(beyond):
-        closed = np.where(beyond, _e_eff_large_z(np.where(beyond, zs, 1.0)), closed)
+    large = x > _LARGE_Z
+    zs = np.where(zero | large, 1.0, z)
+    closed = zs * _k1e_minus_k0e(zs)
+    if np.any(large):
+        closed = np.where(large, _e_eff_large_z(np.where(large, z, 1.0)), closed)
     return e_int * np.where(zero, 1.0, closed)
 
 
-_KVE_LARGE_Z = 1.0e9   # kve returns NaN above ~1.07e9; a NaN below this is passed on, not replaced
+_LARGE_Z = 2.0e5   # above: the large-z expansion, exact to double
+
+
+def _k1e_minus_k0e(z):
+    """e^z [K1(z) - K0(z)] [-]: Cephes for real z, AMOS (kve) for complex z (the complex step)."""
+    if is_complex(z):
+        return kve(1, z) - kve(0, z)
+    return k1e(z) - k0e(z)
 
 
 def _e_eff_large_z(z):

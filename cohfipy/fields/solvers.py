@@ -222,10 +222,10 @@ class LinearSolver:
             if blocks is None:   # scalar equation: the diagonal
                 inv = 1.0 / a.diagonal()
                 return spla.LinearOperator(a.shape, matvec=lambda r: inv * r, dtype=float)
-            inv = small_inverse(blocks)
-            m = blocks.shape[1]
-            return spla.LinearOperator(a.shape, matvec=lambda r: np.einsum("nij,nj->ni", inv, r.reshape(-1, m)).ravel(),
-                                       dtype=float)
+            # the block inverses as a block-diagonal BSR matrix: its C matvec takes 0.64 ms on the 3-D
+            # box's 70 000 3 x 3 blocks, einsum 1.5 ms
+            n = blocks.shape[0]
+            return sp.bsr_matrix((small_inverse(blocks), np.arange(n), np.arange(n + 1)), shape=a.shape)
         raise AssertionError(f"no preconditioner for {self.method}")   # direct solves factor per call
 
     def _krylov(self, a, b, x0, atol):
