@@ -23,6 +23,7 @@ All quantities SI: m, kg, s, Pa, J, N.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -32,7 +33,7 @@ from scipy.integrate import solve_ivp
 from scipy.optimize import brentq
 
 from .errors import InputError, RunError
-from .params import D_MIN_DEFAULT, Particles, Roughness, check_rtol
+from .params import D_MIN_DEFAULT, Cohesion, Particles, Roughness, check_rtol
 
 #: geometric constant of the Rabinovich roughness model [-] (seed, after Eq. 34)
 K1 = 1.817
@@ -436,3 +437,21 @@ def hamaker_for_critical_velocity(v_a_crit, *, material=Material(), d_min=D_MIN_
     lo, hi = _bracket_log(lambda a: stick_margin(math.log(a)), 1e-19, 4.0)
     log_a = brentq(stick_margin, math.log(lo), math.log(hi), xtol=rtol * 0.5, rtol=1e-15)
     return math.exp(log_a)
+
+
+def resolve_cohesion(cohesion: Cohesion, particles: Particles) -> Cohesion:
+    """``cohesion`` with v_a,crit computed from its Hamaker constant when one is given (the record
+    keeps the constant it came from), else ``cohesion`` itself: the one place a Scene's cohesion
+    becomes numbers (cohfipy.physics.Physics). Cached: sweeps and repeated Physics() of one
+    material solve the two-particle collision once."""
+    if cohesion.hamaker is None:
+        return cohesion
+    v = _critical_velocity_of(cohesion.hamaker, particles, cohesion.roughness, cohesion.d_min)
+    out = dataclasses.replace(cohesion, hamaker=None, v_a_crit=v)
+    object.__setattr__(out, "hamaker", cohesion.hamaker)   # keep A on the record it came from
+    return out
+
+
+@lru_cache(maxsize=256)
+def _critical_velocity_of(hamaker, particles, roughness, d_min) -> float:
+    return float(critical_velocity(hamaker=hamaker, material=Material.of(particles, roughness), d_min=d_min))

@@ -12,10 +12,10 @@ import runpy
 from dataclasses import dataclass, field
 from typing import Optional
 
+from . import scripts
 from .errors import InputError
 from .params import Scene, check_name, conflicting, replace_dotted
 
-_loading: list[str] = []   # folders of the model scripts being loaded (innermost last)
 
 
 @dataclass(frozen=True)
@@ -148,16 +148,13 @@ class ModelScript:
 
 def load_model(path: str) -> ModelScript:
     """Execute a model script and return its ``scene`` (required) and ``sweep`` (optional)."""
-    if not os.path.isabs(path) and _loading:
-        candidate = os.path.join(_loading[-1], path)
-        if os.path.exists(candidate):
-            path = candidate
+    path = scripts.beside_script(path) or path
     if not os.path.isfile(path):
         raise InputError("MODEL", path, "no such model file (a Python script defining 'scene')")
     path = os.path.abspath(path)
-    _loading.append(os.path.dirname(path))
     try:
-        namespace = runpy.run_path(path, run_name="cohfipy_model")
+        with scripts.loading(path):
+            namespace = runpy.run_path(path, run_name="cohfipy_model")
     except KeyboardInterrupt:
         raise
     except InputError as exc:   # a bad value in the script: say where it is (innermost script only)
@@ -174,8 +171,6 @@ def load_model(path: str) -> ModelScript:
         raise InputError("MODEL", path, f"called exit({exc.code!r}) while being loaded") from None
     except BaseException as exc:   # noqa: BLE001 - the model script's own error: say where, in one line
         raise InputError("MODEL", path, f"raised {_where(exc)}") from None
-    finally:
-        _loading.pop()
     scene = namespace.get("scene")
     if not isinstance(scene, Scene):
         raise InputError("MODEL", path, "must define 'scene = cohfipy.Scene(...)'")

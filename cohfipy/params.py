@@ -7,7 +7,6 @@ allowed range, so bad input stops a run before any work starts.
 from __future__ import annotations
 
 import dataclasses
-import functools
 import math
 import numbers
 import re
@@ -145,7 +144,7 @@ class Cohesion:
 
     Give one of ``v_a_crit`` and ``hamaker``, not both; with neither, v_a,crit = 0.34 cm/s. With
     ``hamaker``, v_a,crit comes from the two-particle collision model (cohfipy.collision) and
-    :meth:`resolved` returns the cohesion with it filled in. ``v_a_crit = 0``: non-cohesive.
+    cohfipy.collision.resolve_cohesion returns the cohesion with it filled in. ``v_a_crit = 0``: non-cohesive.
     """
 
     v_a_crit: Optional[float] = None  #: critical velocity of agglomeration [m s^-1]
@@ -175,24 +174,6 @@ class Cohesion:
     def v_b_crit(self) -> Optional[float]:
         """Critical velocity of breakage v_b,crit = v_b_ratio v_a,crit [m s^-1] (None until resolved)."""
         return None if self.v_a_crit is None else self.v_b_ratio * self.v_a_crit
-
-    def resolved(self, particles: Particles) -> "Cohesion":
-        """This cohesion with v_a,crit computed from the Hamaker constant, when one is given
-        (cached: sweeps and repeated Physics() of one material solve the collision once)."""
-        if self.hamaker is None:
-            return self
-        v = _critical_velocity(self.hamaker, particles, self.roughness, self.d_min)
-        out = dataclasses.replace(self, hamaker=None, v_a_crit=v)
-        object.__setattr__(out, "hamaker", self.hamaker)   # keep A on the record it came from
-        return out
-
-
-@functools.lru_cache(maxsize=256)
-def _critical_velocity(hamaker, particles, roughness, d_min) -> float:
-    from . import collision   # scipy.integrate/optimize: only when a Hamaker constant is given
-
-    material = collision.Material.of(particles, roughness)
-    return float(collision.critical_velocity(hamaker=hamaker, material=material, d_min=d_min))
 
 
 @dataclass(frozen=True)

@@ -95,7 +95,11 @@ class Physics:
 
     def __init__(self, scene: Scene):
         self.scene = scene
-        p, c = scene.particles, scene.cohesion.resolved(scene.particles)
+        p, c = scene.particles, scene.cohesion
+        if c.hamaker is not None:   # scipy.integrate/optimize only when a Hamaker constant is given
+            from .collision import resolve_cohesion
+
+            c = resolve_cohesion(c, p)
         self.cohesion = c
         self.d_1 = p.d                                   # [m]
         self.d_2 = DOUBLET_DIAMETER_RATIO * p.d          # volume-equivalent doublet diameter [m]

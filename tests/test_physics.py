@@ -258,9 +258,9 @@ def test_the_chosen_radial_closure_reaches_the_kinetic_closures():
 
 def test_a_hamaker_given_cohesion_is_solved_once(monkeypatch):
     """Repeated Physics() of one material (sweeps, restarts) solve the two-particle collision once."""
-    from cohfipy import collision, params
+    from cohfipy import collision
 
-    params._critical_velocity.cache_clear()
+    collision._critical_velocity_of.cache_clear()
     calls = []
     real = collision.critical_velocity
     monkeypatch.setattr(collision, "critical_velocity", lambda **kw: calls.append(kw) or real(**kw))

@@ -347,13 +347,10 @@ def resolve_path(name):
     module_name, _, func_name = name.rpartition(":")
     if not module_name or not _is_file_spec(module_name) or os.path.isabs(module_name):
         return name
-    from ..model import _loading
+    from ..scripts import beside_script
 
-    if _loading:
-        candidate = os.path.join(_loading[-1], module_name)
-        if os.path.isfile(candidate):
-            return f"{candidate}:{func_name}"
-    return name
+    candidate = beside_script(module_name)
+    return f"{candidate}:{func_name}" if candidate and os.path.isfile(candidate) else name
 
 
 def _load_path(kind: str, spec: str):
