@@ -147,7 +147,38 @@ class ModelScript:
 
 
 def load_model(path: str) -> ModelScript:
-    """Execute a model script and return its ``scene`` (required) and ``sweep`` (optional)."""
+    """Execute a model script and return its ``scene`` (required) and ``sweep`` (optional).
+
+    Parameters
+    ----------
+    path : str
+        A Python file that defines ``scene`` (a :class:`cohfipy.Scene`) and may define ``sweep``
+        (a :class:`cohfipy.Sweep`). A relative path given inside a model script (another script,
+        a plugin ``"file.py:function"``) resolves against that script's folder first.
+
+    Returns
+    -------
+    ModelScript
+        ``.scene``, ``.sweep`` (or None), ``.path`` and the script's ``.namespace``.
+
+    Raises
+    ------
+    cohfipy.InputError
+        No such file, no ``scene`` in it, or anything the script raises, in one line saying
+        where (the file and line).
+
+    Examples
+    --------
+    >>> import os, cohfipy as cf
+    >>> riser = os.path.join(os.path.dirname(cf.__file__), os.pardir, "models", "riser.py")
+    >>> model = cf.load_model(riser)
+    >>> model.scene.cohesion.v_a_crit, model.scene.box.cells
+    (0.0034, (25, 112, 25))
+    >>> cf.load_model("no/such/model.py")
+    Traceback (most recent call last):
+    ...
+    cohfipy.errors.InputError: MODEL = 'no/such/model.py': no such model file (a Python script defining 'scene')
+    """
     path = scripts.beside_script(path) or path
     if not os.path.isfile(path):
         raise InputError("MODEL", path, "no such model file (a Python script defining 'scene')")

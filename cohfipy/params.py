@@ -430,9 +430,63 @@ _GROUPS = {"particles": Particles, "cohesion": Cohesion, "box": Box, "options": 
 class Scene:
     """A scene: materials, box, initial state, run time, closures and options.
 
-    ``gas=None`` makes a granular (gas-free) scene, e.g. homogeneous cooling. ``closures`` maps a kind
-    to a registered name or a ``"module:function"`` plugin path; kinds not given take the built-in
-    default. The ``exchange`` closure follows ``options.energy_exchange`` unless named here.
+    Every value is checked when the scene is built; a scene that exists is one every solver accepts.
+
+    Parameters
+    ----------
+    particles : Particles
+        The singlets: diameter d [m], density rho [kg m^-3], restitution e_int [-], Young's modulus
+        E [Pa], Poisson ratio nu [-].
+    gas : Gas or None
+        The gas (density [kg m^-3], viscosity [Pa s]); None makes a granular (gas-free) scene, such
+        as homogeneous cooling.
+    cohesion : Cohesion
+        v_a,crit [m s^-1] given, or computed from a Hamaker constant [J]; v_b,crit = v_b_ratio v_a,crit.
+    box : Box
+        The periodic box: size [m] and cells per axis (y vertical).
+    solids_fraction : float
+        Initial uniform total solid fraction phi [-], in [1e-7, 0.6).
+    theta0 : float
+        Initial granular temperature [m^2 s^-2], in (0, 1e4].
+    perturbation : float
+        Field scenes: relative amplitude of the seeded noise in n_1 at t = 0 [-], in [0, 0.1].
+    end_time : float
+        Run time [s], in (0, 1e6].
+    closures : dict
+        Kind -> a registered name or a ``"module:function"`` plugin path (:mod:`cohfipy.closures`);
+        kinds not given take the built-in default. ``exchange`` follows
+        ``options.energy_exchange`` unless named here.
+    options : Options
+        The model's open choices (docs/model.md).
+    numerics : Numerics
+        Integrator, time-step and solver settings (docs/model.md).
+    name : str
+        The name of the run's output files.
+
+    Raises
+    ------
+    cohfipy.InputError
+        A value outside its range or of the wrong kind, naming the parameter, its value and what is
+        allowed (the command line prints it as one line and exits with status 2).
+
+    Examples
+    --------
+    The paper's riser at phi = 0.01 on its 25 x 112 x 25 box, and the same with another drag law
+    (``cohfipy.apply_settings`` takes what ``--set`` takes):
+
+    >>> import cohfipy as cf
+    >>> scene = cf.Scene(solids_fraction=0.01, cohesion=cf.Cohesion(v_a_crit=0.34e-2))
+    >>> scene.box.cells
+    (25, 112, 25)
+    >>> cf.apply_settings(scene, {"closures.drag": "wen_yu", "box.cells": "1,56,1"}).box.cells
+    (1, 56, 1)
+
+    A value outside its range is refused before any work, naming it:
+
+    >>> cf.Scene(solids_fraction=0.7)
+    Traceback (most recent call last):
+    ...
+    cohfipy.errors.InputError: solids_fraction = 0.7: must be in [1e-07, 0.6)
     """
 
     particles: Particles = field(default_factory=Particles)
@@ -643,9 +697,37 @@ def parse_settings(settings) -> list:
 
 
 def apply_settings(scene: Scene, settings) -> Scene:
-    """Apply ``["key=value", ...]`` (CLI ``--set``) or a ``{key: value}`` mapping. The fields of
-    one group (``numerics.dt_min`` and ``numerics.dt_max``, say) are set together, so their order
-    does not matter."""
+    """A copy of ``scene`` with dotted settings applied, as ``cohfipy run --set KEY=VALUE`` does.
+
+    Parameters
+    ----------
+    scene : Scene
+    settings : list of str or dict
+        ``["key=value", ...]`` or ``{key: value}``; keys are dotted paths (``numerics.dt_max``,
+        ``cohesion.v_a_crit``, ``closures.drag``), values numbers, strings or comma-separated
+        tuples. The fields of one group (``numerics.dt_min`` and ``numerics.dt_max``, say) are set
+        together, so their order does not matter.
+
+    Returns
+    -------
+    Scene
+        A new, checked scene; ``scene`` itself is not changed.
+
+    Raises
+    ------
+    cohfipy.InputError
+        An unknown key or a value out of range, named.
+
+    Examples
+    --------
+    >>> import cohfipy as cf
+    >>> a = cf.Scene()
+    >>> b = cf.apply_settings(a, ["numerics.dt_min=1e-6", "numerics.dt_max=1e-5"])
+    >>> b.numerics.dt_max, a.numerics.dt_max
+    (1e-05, 0.00025)
+    >>> cf.apply_settings(a, {"cohesion.v_a_crit": 0.0059}).cohesion.v_b_crit == 1.502 * 0.0059
+    True
+    """
     groups: dict = {}
     for key, value in parse_settings(settings):
         parts = key.split(".") if isinstance(key, str) else [key]

@@ -57,9 +57,40 @@ def resolve(scene: Scene, kind: str):
 
 
 def run_scene(scene: Scene, kind: str = DEFAULT_KIND, *, out=None, restart=None, progress=False, resolved=None):
-    """Run ``scene`` with the solver ``kind``; returns a result with ``.report`` and ``.to_dict()``.
-    ``out``/``restart`` (field scenes): the folder for frames and checkpoints, a checkpoint to
-    continue from. ``resolved``: what :func:`resolve` returned for it, if called already."""
+    """Run ``scene`` with the solver ``kind`` (``cohfipy.run``); what ``cohfipy run`` does.
+
+    Parameters
+    ----------
+    scene : Scene
+    kind : str
+        ``"auto"`` (the default: the homogeneous scene where the uniform state is stable over the
+        run, else the field scene its growing modes need, docs/stability.md), ``"homogeneous"``,
+        ``"1d"``, ``"2d"`` or ``"3d"``.
+    out : str, optional
+        Field scenes: the folder for frames, checkpoints and the series.
+    restart : str, optional
+        Field scenes: a checkpoint of the same scene to continue from.
+    progress : bool
+        Field scenes: a progress bar on stderr.
+    resolved : tuple, optional
+        What :func:`resolve` returned for this scene and kind, if called already.
+
+    Returns
+    -------
+    result
+        ``.report`` (what every scene reports, in the units of docs/model.md: f_agg,
+        J_s [kg m^-2 s^-1], theta [m^2 s^-2], slips [m s^-1], whether it is steady...),
+        ``.series`` and ``.to_dict()``.
+
+    Examples
+    --------
+    The homogeneous riser: doublets form from nothing and the mixture keeps its particles.
+
+    >>> import cohfipy as cf
+    >>> result = cf.run(cf.Scene(end_time=0.5), "homogeneous")
+    >>> 0.0 < result.report["agglomerate_fraction"] < 1.0
+    True
+    """
     check_scene(scene, kind)
     if restart is not None and kind not in FIELD_KINDS:
         raise InputError("--restart", restart, "only field scenes (--scene 1d|2d|3d) restart from a checkpoint")

@@ -76,7 +76,47 @@ def _first_line(func) -> str:
 
 
 def closure(kind: str, name: str | None = None, *, description: str | None = None):
-    """Decorator: register ``func`` as closure ``name`` (default: its ``__name__``) of ``kind``."""
+    """Decorator: register ``func`` as closure ``name`` (default: its ``__name__``) of ``kind``.
+
+    Parameters
+    ----------
+    kind : str
+        One of KINDS (``drag``, ``radial``, ``kinetic``, ``solids_drag``, ``cohesion``,
+        ``exchange``); the function must take the positional parameters of that kind's built-in
+        default, in its order (``*args, **kwargs`` wrappers are fine).
+    name : str, optional
+        The name a Scene's ``closures`` gives; default: the function's ``__name__``. A built-in
+        name cannot be taken.
+    description : str, optional
+        One line for ``cohfipy closures``; default: the docstring's first line.
+
+    Raises
+    ------
+    cohfipy.InputError
+        An unknown kind, a built-in name, or a signature that does not fit the kind.
+
+    Examples
+    --------
+    Stokes drag on every size, registered from a plugin module and chosen by name:
+
+    >>> import cohfipy as cf
+    >>> from cohfipy.closures import closure
+    >>> @closure("drag", "stokes_example")
+    ... def stokes(phi, phi_i, slip, d_i, rho_g, mu_g):
+    ...     \"\"\"Stokes drag 18 mu_g phi_i / d_i^2 [kg m^-3 s^-1].\"\"\"
+    ...     return 18.0 * mu_g * phi_i / d_i**2 + 0.0 * slip
+    >>> cf.Scene(closures={"drag": "stokes_example"}).closures["drag"]
+    'stokes_example'
+
+    A function whose parameters do not fit its kind is refused at once:
+
+    >>> @closure("radial", "two_few_example")
+    ... def g0(phi):
+    ...     return 1.0 / (1.0 - phi)
+    Traceback (most recent call last):
+    ...
+    cohfipy.errors.InputError: ...
+    """
     if kind not in KINDS:
         raise InputError("closure kind", kind, f"must be one of {sorted(KINDS)}")
 

@@ -100,7 +100,42 @@ def _e_eff_large_z(z):
 @closure("cohesion")
 @exact_real_part
 def kellogg_2017(theta, v_a_crit, v_b_crit, e_int):
-    """Kellogg et al. (2017): S_agg, S_break and <e_eff> from the granular temperature (seed Table 1)."""
+    """Kellogg et al. (2017): S_agg, S_break and <e_eff> from the granular temperature (seed Table 1).
+
+    The signature of every ``cohesion`` closure.
+
+    Parameters
+    ----------
+    theta : array_like
+        Granular temperature [m^2 s^-2], > 0.
+    v_a_crit, v_b_crit : float
+        Critical velocities of agglomeration and breakage [m s^-1] (0: non-cohesive).
+    e_int : float
+        Restitution coefficient of the material [-].
+
+    Returns
+    -------
+    CohesionFactors
+        ``s_agg`` (of 1-1 collisions), ``s_brk`` (of 1-2 collisions), ``e_eff`` (mean effective
+        restitution of the 1-1 collisions that rebound), all [-].
+
+    Examples
+    --------
+    At theta = 1e-5 m^2/s^2 and v_a,crit = 0.34 cm/s, S_agg = 1 - exp(-v_a^2/(4 theta)) =
+    1 - exp(-0.289) = 0.2510, and S_break = exp(-v_b^2/(2.6 theta)) with v_b = 1.502 v_a:
+
+    >>> import math
+    >>> from cohfipy.closures.cohesion import kellogg_2017
+    >>> f = kellogg_2017(1e-5, 0.34e-2, 1.502 * 0.34e-2, 0.97)
+    >>> round(float(f.s_agg), 4), round(float(f.s_brk), 4), round(math.exp(-(1.502 * 0.34e-2)**2 / 2.6e-5), 4)
+    (0.251, 0.3668, 0.3668)
+
+    Without cohesion nothing sticks and every collision keeps the material's restitution:
+
+    >>> f = kellogg_2017(1e-5, 0.0, 0.0, 0.97)
+    >>> float(f.s_agg), float(f.e_eff)
+    (0.0, 0.97)
+    """
     # the helpers without their exact_real_part wrappers (this closure has its own)
     return CohesionFactors(s_agg.__wrapped__(theta, v_a_crit), s_brk.__wrapped__(theta, v_b_crit),
                            e_eff_mean.__wrapped__(theta, v_a_crit, e_int))

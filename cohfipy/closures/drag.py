@@ -93,6 +93,37 @@ def koch_hill_benyahia(phi, phi_i, slip, d_i, rho_g, mu_g):
     F is discontinuous in phi at phi = 0.01 (as in MFIX): kept for fidelity. The branch phi <= 0.01
     is decided on Re(phi), so at phi = 0.01 exactly a complex step phi + i h stays on the dilute
     branch and gives its derivative, the one-sided (phi - h) derivative; the jump itself has none.
+
+    This is the signature of every ``drag`` closure (a plugin takes these, in this order).
+
+    Parameters
+    ----------
+    phi : array_like
+        Total solid fraction [-].
+    phi_i : array_like
+        Fraction of the size the drag acts on [-].
+    slip : array_like
+        Gas minus particle velocity [m s^-1]: a speed, or velocity vectors along the last axis.
+    d_i : array_like
+        Diameter of that size [m].
+    rho_g, mu_g : float
+        Gas density [kg m^-3] and viscosity [Pa s].
+
+    Returns
+    -------
+    ndarray
+        beta_i [kg m^-3 s^-1], the force per unit volume per unit slip; > 0 where phi_i > 0.
+
+    Examples
+    --------
+    A dilute suspension at a vanishing Reynolds number feels Stokes' drag, 3 pi mu d per particle,
+    i.e. 18 mu phi_i / d^2 per unit volume (the dilute branch, phi <= 0.01, has F = 1 + (3/8) Re):
+
+    >>> from cohfipy.closures.drag import koch_hill_benyahia
+    >>> mu, d = 1.8e-5, 64e-6
+    >>> beta = koch_hill_benyahia(1e-6, 1e-6, 1e-9, d, 1.2, mu)
+    >>> round(float(beta / (18 * mu * 1e-6 / d**2)), 4)   # eps_g^2 = 1 - 2e-6
+    1.0
     """
     eps_g = 1.0 - phi
     re = rho_g * eps_g * cabs(slip) * d_i / (2.0 * mu_g)

@@ -15,7 +15,28 @@ from . import closure
 @closure("exchange")
 @exact_real_part
 def gidaspow(beta_1, beta_2, theta):
-    """Viscous damping J_gas = 3 (beta_1 + beta_2) theta (Gidaspow 1994; MFIX, Fluent) [W m^-3]."""
+    """Viscous damping J_gas = 3 (beta_1 + beta_2) theta (Gidaspow 1994; MFIX, Fluent) [W m^-3].
+
+    The signature of every ``exchange`` closure.
+
+    Parameters
+    ----------
+    beta_1, beta_2 : array_like
+        Gas drag coefficients of singlets and doublets [kg m^-3 s^-1].
+    theta : array_like
+        Granular temperature [m^2 s^-2].
+
+    Returns
+    -------
+    ndarray
+        J_gas [W m^-3], the fluctuation energy the gas takes from the particles (>= 0).
+
+    Examples
+    --------
+    >>> from cohfipy.closures.exchange import gidaspow
+    >>> round(float(gidaspow(100.0, 20.0, 1e-4)), 12)   # 3 x 120 kg m^-3 s^-1 x 1e-4 m^2 s^-2
+    0.036
+    """
     return 3.0 * (beta_1 + beta_2) * theta
 
 

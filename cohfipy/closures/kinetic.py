@@ -155,6 +155,22 @@ def garzo_dufty_1999(phi, theta, d, rho_s, e, g0, dg0_dphi, *, chi_derivative="m
     with eta0 = (5/16) m sqrt(theta/pi)/d^2, kappa0 = (15/4) eta0, m = rho_s pi d^3/6,
     n = 6 phi/(pi d^3). Heat flux q = -kappa_theta grad(theta) - mu_n grad(n).
     Raises :class:`cohfipy.errors.InputError` for a bad ``chi_derivative``.
+
+    The signature of every ``kinetic`` closure (its keywords come from ``options``).
+
+    Examples
+    --------
+    Elastic and dilute, the pressure is the ideal gas's, rho_s phi theta, and the shear viscosity
+    Chapman's, eta0 = (5/16) m sqrt(theta/pi)/d^2:
+
+    >>> import math
+    >>> from cohfipy.closures.kinetic import garzo_dufty_1999
+    >>> phi, theta, d, rho_s = 1e-9, 1e-3, 64e-6, 2500.0
+    >>> k = garzo_dufty_1999(phi, theta, d, rho_s, 1.0, 1.0, 2.5)
+    >>> m = rho_s * math.pi * d**3 / 6
+    >>> eta0 = 5 / 16 * m * math.sqrt(theta / math.pi) / d**2
+    >>> round(float(k.pressure / (rho_s * phi * theta)), 6), round(float(k.mu_s / eta0), 6)
+    (1.0, 1.0)
     """
     _check_chi_derivative(chi_derivative)
     phi, theta, d, rho_s, e, chi, dchi = as_arrays(phi, theta, d, rho_s, e, g0, dg0_dphi)

@@ -30,7 +30,31 @@ def carnahan_starling_derivative(phi):
 @closure("radial")
 @exact_real_part
 def carnahan_starling(phi_1, phi_2, d_1, d_2):
-    """Carnahan-Starling at total phi for every pair (seed default, seed Eq. 14)."""
+    """Carnahan-Starling at total phi for every pair (seed default, seed Eq. 14).
+
+    The signature of every ``radial`` closure.
+
+    Parameters
+    ----------
+    phi_1, phi_2 : array_like
+        Solid fractions of singlets and doublets [-].
+    d_1, d_2 : array_like
+        Their diameters [m].
+
+    Returns
+    -------
+    (ndarray, ndarray)
+        g0_11 and g0_12, the pair distributions at contact [-] (>= 1).
+
+    Examples
+    --------
+    g0 = (1 - phi/2)/(1 - phi)^3 at the total phi = 0.1, for both pairs: 0.95/0.729.
+
+    >>> from cohfipy.closures.radial import carnahan_starling
+    >>> g11, g12 = carnahan_starling(0.06, 0.04, 64e-6, 81e-6)
+    >>> round(float(g11), 6), float(g11) == float(g12), round(0.95 / 0.729, 6)
+    (1.303155, True, 1.303155)
+    """
     g0 = carnahan_starling_g0.__wrapped__(phi_1 + phi_2)   # (this closure has its own exact_real_part)
     if is_complex(d_1, d_2):   # independent of the diameters: a complex step in them gives 0 + 0i
         g0 = g0 + 0j

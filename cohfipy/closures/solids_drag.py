@@ -44,6 +44,41 @@ def iddir_arastoopour(n_1, n_2, m_1, m_2, sigma_12, g0_12, e, theta, slip):
     """Iddir & Arastoopour (2005) at T_1 = T_2 = m_1 theta; seed Eqs. 21-24 corrected (docs/closures.md §5).
 
     K21 = sqrt(2 pi) (1+e) g0 sigma_12^2 n_1 n_2 sqrt(mu_12 m_1 theta) [kg m^-3 s^-1]; independent of slip.
+
+    The signature of every ``solids_drag`` closure.
+
+    Parameters
+    ----------
+    n_1, n_2 : array_like
+        Number densities of singlets and doublets [m^-3].
+    m_1, m_2 : float
+        Their masses [kg].
+    sigma_12 : float
+        Singlet-doublet collision diameter [m].
+    g0_12 : array_like
+        Their pair distribution at contact [-].
+    e : array_like
+        Restitution coefficient [-].
+    theta : array_like
+        Granular temperature [m^2 s^-2].
+    slip : array_like
+        Doublet minus singlet velocity [m s^-1] (a speed, or vectors along the last axis).
+
+    Returns
+    -------
+    ndarray
+        K21 [kg m^-3 s^-1], the momentum exchanged per unit volume per unit slip; >= 0.
+
+    Examples
+    --------
+    A collision rate: twice the doublets, twice the exchange; four times theta, twice it.
+
+    >>> from cohfipy.closures.solids_drag import iddir_arastoopour
+    >>> m = 1.4e-10
+    >>> k = [iddir_arastoopour(1e9, n_2, m, 2 * m, 73e-6, 1.1, 0.97, theta, 0.1)
+    ...      for n_2, theta in ((1e8, 1e-4), (2e8, 1e-4), (1e8, 4e-4))]
+    >>> round(float(k[1] / k[0]), 12), round(float(k[2] / k[0]), 12)
+    (2.0, 2.0)
     """
     mu_12 = m_1 * m_2 / (m_1 + m_2)
     return (np.sqrt(2.0 * np.pi) * (1.0 + e) * g0_12 * sigma_12**2 * n_1 * n_2
