@@ -568,3 +568,46 @@ def test_a_folder_in_use_by_another_run_is_refused(tmp_path):
         holder.wait()
     _run_into(out, 0.001, 1)                      # its holder is gone: taken over
     assert not (out / "scene.lock").exists() and (out / "scene.pvd").exists()
+
+
+def _side_files(out):
+    return sorted(f for f in os.listdir(out) if f.endswith(".bin"))
+
+
+def test_a_restarted_xdmf_keeps_its_frames_on_disk_as_they_were(tmp_path):
+    """A restart takes over the XDMF index, not the data: the frames kept read back bit for bit as
+    before, their side files are the same files, untouched, and every side file left is one the
+    index names. Taking over at an earlier time drops the later frames and their side files."""
+    from cohfipy.fields.grid import Grid
+
+    out = tmp_path / "out"
+    _run_into(out, 0.002, 4)
+    before = output.read_xdmf(str(out / "scene.xdmf"))[2]
+    stamps = {f: os.stat(out / f).st_mtime_ns for f in _side_files(out)}
+    _run_into(out, 0.004, 4, restart=str(out / "scene_checkpoint.npz"))
+    after = output.read_xdmf(str(out / "scene.xdmf"))[2]
+    assert len(after) == len(before) + 2
+    for (t0, d0), (t1, d1) in zip(before, after):
+        assert t0 == t1 and d0.keys() == d1.keys()
+        for key in d0:
+            np.testing.assert_array_equal(d0[key][0], d1[key][0])
+    assert all(os.stat(out / f).st_mtime_ns == ns for f, ns in stamps.items())
+    named = {(i.text or "").strip() for i in ET.parse(out / "scene.xdmf").getroot().iter("DataItem")}
+    assert set(_side_files(out)) == {f for f in named if f.endswith(".bin")}
+
+    grid = Grid.of(cf.apply_settings(cf.Scene(), {"box.cells": "1,4,1"}).box, "1d")
+    series = output.XdmfSeries(str(out), "scene", grid, keep_before=0.001)
+    assert [t for t, _ in output.read_xdmf(str(out / "scene.xdmf"))[2]] == pytest.approx([0.0, 0.0005, 0.001])
+    named = {(i.text or "").strip() for i in ET.parse(out / "scene.xdmf").getroot().iter("DataItem")}
+    assert set(_side_files(out)) == {f for f in named if f.endswith(".bin")}
+    assert series._writer.data_counter == max(int(f[-9:-4]) for f in _side_files(out)) + 1
+
+
+def test_an_xdmf_index_naming_a_missing_side_file_is_refused(tmp_path):
+    from cohfipy.errors import RunError
+
+    out = tmp_path / "out"
+    _run_into(out, 0.002, 4)
+    os.unlink(out / _side_files(out)[2])
+    with pytest.raises(RunError, match="side file .* is missing"):
+        _run_into(out, 0.004, 4, restart=str(out / "scene_checkpoint.npz"))

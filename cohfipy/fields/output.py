@@ -139,7 +139,6 @@ def write_units(directory: str, name: str) -> str:
 
 
 # ---------------------------------------------------------------------------------- VTU + PVD
-_FRAME_FILE = re.compile(r"_(\d+)\.vtu$")
 #: the files of a series this package names (NAME_<5 digits>.vtu, NAME_xdmf_<5 digits>.bin)
 _VTU_FILE = r"^{name}_(\d{{5}})\.vtu$"
 _XDMF_SIDE_FILE = r"^{name}_xdmf_(\d{{5}})\.bin$"
@@ -167,14 +166,9 @@ def keep_frames(directory: str, name: str, until: float) -> int:
     pvd = os.path.join(directory, f"{name}.pvd")
     if not os.path.exists(pvd):
         return 0
-    try:
-        entries = read_pvd(pvd)
-    except (ET.ParseError, TypeError, ValueError) as exc:
-        raise RunError(f"cannot extend {pvd}: not a readable PVD collection ({exc})") from None
-    rx = re.compile(_VTU_FILE.format(name=re.escape(name)))
-    kept = [(t, f) for t, f in entries if t <= until * (1 + 1e-12) and rx.match(f)]
-    _write_pvd(pvd, kept)
-    return max((int(rx.match(f).group(1)) for _, f in kept), default=-1) + 1
+    kept = [(t, f, k) for t, f, k in _series_frames(pvd, name) if t <= until * (1 + 1e-12)]
+    _write_pvd(pvd, [(t, f) for t, f, _ in kept])
+    return max((k for _, _, k in kept), default=-1) + 1
 
 
 def clear_frames(directory: str, name: str, *, first: int = 0) -> None:
@@ -246,6 +240,17 @@ def read_pvd(path: str) -> list:
     return [(float(d.get("timestep")), d.get("file")) for d in root.iter("DataSet")]
 
 
+def _series_frames(pvd: str, name: str) -> list:
+    """The (time [s], file name, frame index) entries of ``pvd`` that name this package's frames of
+    ``name`` (NAME_<5 digits>.vtu), in file order; RunError if it cannot be read."""
+    try:
+        entries = read_pvd(pvd)
+    except (ET.ParseError, TypeError, ValueError) as exc:
+        raise RunError(f"cannot extend {pvd}: not a readable PVD collection ({exc})") from None
+    rx = re.compile(_VTU_FILE.format(name=re.escape(name)))
+    return [(t, f, int(m.group(1))) for t, f in entries if (m := rx.match(f or ""))]
+
+
 def _write_pvd(path: str, entries) -> None:
     lines = ['<?xml version="1.0"?>',
              '<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">', "  <Collection>"]
@@ -271,15 +276,8 @@ def write_vtu_frame(directory: str, name: str, state: FieldState, frame: int, *,
     with _atomic_path(path) as tmp:
         meshio.write(tmp, meshio.Mesh(points, cells, cell_data=data), file_format="vtu")
     pvd = os.path.join(directory, f"{name}.pvd")
-    entries = []
-    if frame > 0 and os.path.exists(pvd):
-        try:
-            entries = read_pvd(pvd)
-        except (ET.ParseError, TypeError, ValueError) as exc:
-            raise RunError(f"cannot extend {pvd}: not a readable PVD collection ({exc})") from None
-    entries = [(t, f) for t, f in entries
-               if (m := _FRAME_FILE.search(f)) and f.startswith(f"{name}_") and int(m.group(1)) < frame]
-    _write_pvd(pvd, entries + [(state.t, file_name)])
+    earlier = _series_frames(pvd, name) if frame > 0 and os.path.exists(pvd) else []
+    _write_pvd(pvd, [(t, f) for t, f, k in earlier if k < frame] + [(state.t, file_name)])
     if frame == 0 or not os.path.exists(os.path.join(directory, f"{name}_units.json")):
         write_units(directory, name)
     return path
@@ -311,26 +309,51 @@ class XdmfSeries:
     """
 
     def __init__(self, directory: str, name: str, grid: Grid, *, keep_before=None):
-        """``keep_before`` [s]: a restart's time; the frames of an existing series up to it are
-        carried into the new one (read first, then written again), so a restarted series is whole."""
+        """``keep_before`` [s]: a restart's time; the frames of an existing series up to it stay in
+        the new one. Only its index is read: their side files are kept as they are and the new
+        frames' side files are numbered after them (a restarted 3-D series is not read back into
+        memory). Without it, or without a series, a new one replaces any older of that name."""
         self.path = os.path.abspath(os.path.join(directory, f"{name}.xdmf"))
         self.grid = grid
-        kept = []
-        if keep_before is not None and os.path.exists(self.path):
-            try:
-                kept = [(t, data) for t, data in read_xdmf(self.path)[2] if t <= keep_before * (1 + 1e-12)]
-            except Exception as exc:   # noqa: BLE001 - meshio raises many kinds for a damaged series
-                raise RunError(f"cannot extend {self.path}: not a readable XDMF series "
-                               f"({' '.join(str(exc).split()) or type(exc).__name__})") from None
-        _remove(directory, _XDMF_SIDE_FILE, name)     # every side file is written again below
         self._writer = _xdmf_writer_class()(self.path, data_format="Binary")
-        self._writer.write_points_cells(*box_mesh(grid))
-        for t, data in kept:
-            self._writer.write_data(t, cell_data=data)
-        if kept:
-            with _atomic_path(self.path) as tmp:
-                ET.ElementTree(self._writer.xdmf_file).write(tmp)
+        if keep_before is not None and os.path.exists(self.path):
+            kept = self._continue(directory, name, keep_before)
+        else:
+            kept = 0
+        if not kept:
+            _remove(directory, _XDMF_SIDE_FILE, name)     # every side file is written again below
+            self._writer = _xdmf_writer_class()(self.path, data_format="Binary")
+            self._writer.write_points_cells(*box_mesh(grid))
+        with _atomic_path(self.path) as tmp:   # the index on disk names no frame after the restart
+            ET.ElementTree(self._writer.xdmf_file).write(tmp)
         write_units(directory, name)
+
+    def _continue(self, directory: str, name: str, until: float) -> int:
+        """Take over the series at ``self.path`` with its frames at or before ``until`` [s]: the
+        writer's XML becomes that index less the later frames, and its side-file counter goes on
+        after the highest side file the kept index names (later ones are removed). Returns the
+        frames kept; RunError if the index cannot be read or names a side file that is missing."""
+        w = self._writer
+        try:
+            root = ET.parse(self.path).getroot()
+            domain = root.find("Domain")
+            collection = next(g for g in domain.findall("Grid") if g.get("GridType") == "Collection")
+            frames = collection.findall("Grid")
+            late = [g for g in frames if float(g.find("Time").get("Value")) > until * (1 + 1e-12)]
+        except (ET.ParseError, AttributeError, StopIteration, TypeError, ValueError) as exc:
+            raise RunError(f"cannot extend {self.path}: not a readable XDMF series ({exc})") from None
+        for g in late:
+            collection.remove(g)
+        rx = re.compile(_XDMF_SIDE_FILE.format(name=re.escape(name)))
+        named = [(item.text or "").strip() for item in root.iter("DataItem")]
+        used = [int(m.group(1)) for f in named if (m := rx.match(f))]
+        missing = [f for f in named if rx.match(f) and not os.path.exists(os.path.join(directory, f))]
+        if missing:
+            raise RunError(f"cannot extend {self.path}: its side file {missing[0]} is missing")
+        _remove(directory, _XDMF_SIDE_FILE, name, first=max(used, default=-1) + 1)
+        w.xdmf_file, w.domain, w.collection = root, domain, collection
+        w.has_mesh, w.data_counter = True, max(used, default=-1) + 1
+        return len(frames) - len(late)
 
     def write(self, state: FieldState, *, v_1: float, shift=0.0) -> None:
         """Add ``state`` at time ``state.t`` [s] (``v_1``, ``shift`` as in :func:`cell_fields`)."""

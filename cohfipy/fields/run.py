@@ -292,9 +292,10 @@ class Writer:
         """``restart_time`` [s]: the checkpoint's time of a restarted run, whose frames before it
         are kept (the PVD's entries, the XDMF's frames); a fresh run clears the frames an earlier
         run left in ``out``. The folder is locked for the run (OutLock; release())."""
+        from .. import io
         from . import output
 
-        os.makedirs(out, exist_ok=True)
+        io.check_output_dir(out, "--out")   # the command line's check, for a run from Python too
         self.lock = output.OutLock(out, scene.name)
         self.output, self.out, self.name, self.grid, self.v_1 = output, out, scene.name, grid, v_1
         self.scene_key = restart_key(scene)
