@@ -1,9 +1,11 @@
-"""Each balance declared as FiPy terms (cohfipy/fields/fipy_terms.py) equals the fast assembly.
+"""Both back ends of each declared balance agree (cohfipy/fields/terms.py).
 
-At a non-uniform state of a 2-D run, with either convection scheme, every balance's FiPy equation,
-solved by FiPy, gives the same
-solution as cohfipy's numpy assembly solved by its Krylov solver (to the solvers' tolerance): the
-FiPy declarations are the model, the fast path only builds the same matrices faster.
+Each balance is declared once, as FiPy's terms with coefficient arrays (population.declare,
+momentum.declare, energy.declare). At a non-uniform state of a 2-D run, with either convection
+scheme, FiPy's equation built from that declaration (fipy_terms), solved by FiPy, gives the same
+solution as the fast numpy matrices built from it (terms.assemble) solved by cohfipy's Krylov
+solver, to the solvers' tolerance: FiPy's discretisation of the declared terms is the model, the
+fast path only builds the same matrices faster.
 """
 import numpy as np
 import pytest

@@ -22,8 +22,10 @@ from __future__ import annotations
 import numpy as np
 
 from .context import Context
+from . import terms
 from .operators import Stencil
 from .solvers import sweep_atol
+from .terms import Equation
 
 
 def production(ctx: Context, *, stress_work="dissipative"):
@@ -67,21 +69,24 @@ def sources(ctx: Context, *, stress_work="dissipative"):
     return np.where(np.isfinite(rate), rate, 0.0), np.maximum(explicit, 0.0)
 
 
-def assemble(ctx: Context, flux, *, stress_work="dissipative") -> Stencil:
-    g, ph, loc = ctx.grid, ctx.physics, ctx.loc
-    kin = loc.kinetic
+def declare(ctx: Context, flux, *, stress_work="dissipative") -> list:
+    """The balance as FiPy's terms (one :class:`~cohfipy.fields.terms.Equation` for theta): the
+    singlets' face velocities ``flux[0]`` convect it, kappa_theta diffuses it, the
+    theta-proportional terms are an ImplicitSourceTerm (implicit where they are sinks, explicit by
+    FiPy's rule where they are sources) and the rest an explicit source (:func:`sources`)."""
+    g, ph = ctx.grid, ctx.physics
+    kin = ctx.loc.kinetic
     phi, phi_old = ctx.alpha[0] + ctx.alpha[1], ctx.alpha_old[0] + ctx.alpha_old[1]
-    theta = np.maximum(ctx.state.theta, ph.theta_floor)
-    st = Stencil(g)
-    st.transient((1.5 * ph.rho_s * phi, 1.5 * ph.rho_s * phi_old), ctx.dt, ctx.old.theta)
-    st.convection([1.5 * ph.rho_s * g.face_value(phi, flux[0][a], a, ctx.scheme) * flux[0][a] * g.area(a)
-                   for a in range(g.dim)], ctx.scheme)
-    st.diffusion([ctx.face_coefficient(kin.kappa_theta, a) for a in range(g.dim)])
-    # the theta-proportional terms as implicit sinks (or explicit sources, by sign, as FiPy does)
     rate, explicit = sources(ctx, stress_work=stress_work)
-    st.implicit_source(rate, theta)
-    st.source(explicit)
-    return st
+    return [Equation(transient=(1.5 * ph.rho_s * phi, 1.5 * ph.rho_s * phi_old), old=ctx.old.theta,
+                     convection=[1.5 * ph.rho_s * g.face_value(phi, flux[0][a], a, ctx.scheme) * flux[0][a]
+                                 for a in range(g.dim)], scheme=ctx.scheme,
+                     diffusion=[ctx.face_coefficient(kin.kappa_theta, a) for a in range(g.dim)],
+                     sink=rate, current=np.maximum(ctx.state.theta, ph.theta_floor), source=explicit)]
+
+
+def assemble(ctx: Context, flux, *, stress_work="dissipative") -> Stencil:
+    return terms.assemble(ctx.grid, declare(ctx, flux, stress_work=stress_work), ctx.dt)
 
 
 def solve(ctx: Context, flux, solver, *, stress_work="dissipative", tolerance=0.0):
@@ -103,4 +108,4 @@ def solve(ctx: Context, flux, solver, *, stress_work="dissipative", tolerance=0.
     return np.maximum(theta, floor), clipped, residual, info
 
 
-__all__ = ["assemble", "solve", "production", "sources", "density_gradient_flux"]
+__all__ = ["declare", "assemble", "solve", "production", "sources", "density_gradient_flux"]

@@ -1,13 +1,15 @@
-"""Each balance of the field scenes declared as FiPy terms: the reference and the baseline.
+"""FiPy's back end of the declared balances: the reference and the baseline.
 
-These are the equations of cohfipy.fields.population, momentum, energy and gas written the way a
-FiPy user writes them (TransientTerm, UpwindConvectionTerm, DiffusionTerm, ImplicitSourceTerm and
-cell-variable sources, coupled with ``&``), from the same coefficients. The fast path assembles the
-same matrices with numpy (cohfipy.fields.operators); tests/test_fields_fipy.py checks that the two
-agree balance by balance, and ``numerics.assembly = "fipy"`` runs the whole model through these
-declarations, rebuilt every sweep and solved by FiPy's default LU solver (its tolerance tightened to 1e-12:
-at its default 1e-5 it returns the previous iterate unchanged):
-the straightforward FiPy version that benchmarks/fields.py times as the baseline.
+Each balance is declared once (population.declare, momentum.declare, energy.declare: a list of
+:class:`cohfipy.fields.terms.Equation`); :meth:`Declarations.equation` turns a declaration into
+the equation a FiPy user writes (TransientTerm, UpwindConvectionTerm, DiffusionTerm,
+ImplicitSourceTerm and cell-variable sources, coupled with ``&``). The fast back end
+(cohfipy.fields.terms.assemble) builds the same matrices with numpy; tests/test_fields_fipy.py
+checks that the two agree balance by balance, and ``numerics.assembly = "fipy"`` runs the whole
+model through FiPy's equations, rebuilt every sweep and solved by FiPy's default LU solver (its
+tolerance tightened to 1e-12: at its default 1e-5 it returns the previous iterate unchanged): the
+straightforward FiPy version that benchmarks/fields.py times as the baseline. The pressure
+correction, a Poisson equation for p' alone, is written here directly.
 
 Two FiPy behaviours are handled here (docs/fields.md, measured on FiPy 4.0.3): inside coupled equations an
 ImplicitSourceTerm on another variable whose sign does not reinforce the diagonal is silently moved
@@ -21,8 +23,8 @@ import numpy as np
 
 from . import energy as energy_balance
 from . import momentum as momentum_balance
+from . import population as population_balance
 from ._fipy import fipy
-from .state import GAS, SINGLETS, SOLIDS
 
 
 def _coupling_class():
@@ -67,93 +69,50 @@ class Declarations:
         return self.fp.FaceVariable(mesh=self.mesh, rank=1,
                                     value=self.grid.to_fipy_faces(self.mesh, per_axis, normal=True))
 
-    def transport_equation(self, var, stencil_terms):
-        """FiPy's equation for one field from the pieces a cohfipy Stencil is built from."""
+    def equation(self, variables, equations):
+        """FiPy's coupled equation of ``variables`` from their declarations (a list of
+        :class:`~cohfipy.fields.terms.Equation`, one per variable, the back end
+        :func:`cohfipy.fields.terms.assemble` builds the fast matrices from)."""
         fp = self.fp
-        t = stencil_terms
-        lhs = fp.TransientTerm(coeff=t["transient"], var=var)
-        if t.get("convection") is not None:
-            upwind = t.get("scheme", "upwind") == "upwind"
-            term = fp.UpwindConvectionTerm if upwind else fp.CentralDifferenceConvectionTerm
-            lhs = lhs + term(coeff=t["convection"], var=var)
-        rhs = 0
-        if t.get("diffusion") is not None:
-            rhs = rhs + fp.DiffusionTerm(coeff=t["diffusion"], var=var)
-        if t.get("sink") is not None:
-            rhs = rhs + fp.ImplicitSourceTerm(coeff=t["sink"], var=var)
-        if t.get("source") is not None:
-            rhs = rhs + t["source"]
-        for other, coeff in t.get("couplings", ()):
-            rhs = rhs + self.coupling(coeff=coeff, var=other)
-        return lhs == rhs
+        total = None
+        for var, eq in zip(variables, equations):
+            new, old = eq.transient
+            coeff = self.cell(new, old=old) if np.ndim(new) else new
+            lhs = fp.TransientTerm(coeff=coeff, var=var)
+            if eq.convection is not None:
+                term = fp.UpwindConvectionTerm if eq.scheme == "upwind" else fp.CentralDifferenceConvectionTerm
+                lhs = lhs + term(coeff=self.velocity(eq.convection), var=var)
+            rhs = 0
+            if eq.diffusion is not None:
+                rhs = rhs + fp.DiffusionTerm(coeff=self.face(eq.diffusion), var=var)
+            if eq.sink is not None:
+                rhs = rhs + fp.ImplicitSourceTerm(coeff=self.cell(eq.sink), var=var)
+            if eq.source is not None:
+                rhs = rhs + self.cell(eq.source)
+            for j, c in eq.couplings:
+                rhs = rhs + self.coupling(coeff=self.cell(c), var=variables[j])
+            total = (lhs == rhs) if total is None else total & (lhs == rhs)
+        return total
 
 
 # ---------------------------------------------------------------------------- the balances
 
 def population(dec: Declarations, ctx, flux):
-    """(equation, (n_1, n_2) variables) of the population balance."""
-    g = dec.grid
-    n1 = dec.cell(ctx.state.n_1, old=ctx.old.n_1)
-    n2 = dec.cell(ctx.state.n_2, old=ctx.old.n_2)
-    eqs = []
-    for k, (var, other, sink, gain) in enumerate(((n1, n2, -2.0 * ctx.k_agg, 2.0 * ctx.k_brk),
-                                                 (n2, n1, -ctx.k_brk, ctx.k_agg))):
-        terms = dict(transient=1.0, convection=dec.velocity([flux[k][a] for a in range(g.dim)]), scheme=ctx.scheme,
-                     couplings=[(var, dec.cell(sink)), (other, dec.cell(gain))])
-        eqs.append(dec.transport_equation(var, terms))
-    return eqs[0] & eqs[1], (n1, n2)
+    """(equation, (n_1, n_2) variables) of the population balance (population.declare)."""
+    variables = (dec.cell(ctx.state.n_1, old=ctx.old.n_1), dec.cell(ctx.state.n_2, old=ctx.old.n_2))
+    return dec.equation(variables, population_balance.declare(ctx, flux)), variables
 
 
 def momentum(dec: Declarations, ctx, c, flux):
-    """(equation, (u_1, u_2, u_g) variables) of component c; the explicit forces are the ones
-    cohfipy.fields.momentum computes (one home for them)."""
-    g, loc = dec.grid, ctx.loc
-    rho = ctx.density
-    blk = momentum_balance.assemble(ctx, c, flux)     # its explicit forces, per field
-    v = g.volume
+    """(equation, (u_1, u_2, u_g) variables) of component c (momentum.declare)."""
     variables = [dec.cell(ctx.state.u[k][c], old=ctx.old.u[k][c]) for k in range(3)]
-    kin = loc.kinetic
-    r_agg, r_brk = 2.0 * ctx.physics.m_1 * loc.r_agg, 2.0 * ctx.physics.m_1 * loc.r_brk
-    beta_1, beta_2 = ctx.drag
-    # couplings per row: (k, other, rate) with rate the coefficient on the right of '=='
-    couplings = {0: [(0, -(beta_1 + loc.k_21 + r_agg)), (2, beta_1), (1, loc.k_21 + r_brk)],
-                 1: [(1, -(beta_2 + loc.k_21 + r_brk)), (2, beta_2), (0, loc.k_21 + r_agg)],
-                 2: [(2, -(beta_1 + beta_2)), (0, beta_1), (1, beta_2)]}
-    eqs = []
-    for k in range(3):
-        floor = ctx.floor if k in SOLIDS else 0.0
-        coeff = dec.cell(rho[k] * (ctx.alpha[k] + floor), old=rho[k] * (ctx.alpha_old[k] + floor))
-        mass = [ctx.mass_flux(k, a, flux) / g.area(a) for a in range(g.dim)]
-        if k == SINGLETS:
-            shares = momentum_balance.solids_face_shares(g, momentum_balance.solids_shares(ctx.alpha))
-            diffusion = dec.face(momentum_balance.singlet_viscosity(g, shares, kin.mu_s, ctx.face_coefficient))
-        elif k == GAS:
-            diffusion = dec.face([g.face_average(ctx.alpha[2] * ctx.physics.mu_g, a) for a in range(g.dim)])
-        else:
-            diffusion = None
-        # the explicit forces: the right-hand side cohfipy assembled, minus its transient part
-        transient_rhs = rho[k] * (ctx.alpha_old[k] + floor) * v / ctx.dt * ctx.old.u[k][c]
-        force = (blk.fields[k].rhs - transient_rhs) / v
-        terms = dict(transient=coeff, convection=dec.velocity(mass), diffusion=diffusion, scheme=ctx.scheme,
-                     source=dec.cell(force),
-                     couplings=[(variables[j], dec.cell(rate)) for j, rate in couplings[k]])
-        eqs.append(dec.transport_equation(variables[k], terms))
-    return eqs[0] & eqs[1] & eqs[2], variables
+    return dec.equation(variables, momentum_balance.declare(ctx, c, flux)), variables
 
 
 def energy(dec: Declarations, ctx, flux, *, stress_work="dissipative"):
-    """(equation, theta variable) of the granular energy."""
-    g, ph = dec.grid, ctx.physics
-    kin = ctx.loc.kinetic
-    phi, phi_old = ctx.alpha[0] + ctx.alpha[1], ctx.alpha_old[0] + ctx.alpha_old[1]
+    """(equation, theta variable) of the granular energy (energy.declare)."""
     theta = dec.cell(ctx.state.theta, old=ctx.old.theta)
-    rate, explicit = energy_balance.sources(ctx, stress_work=stress_work)   # one home for the sources
-    terms = dict(transient=dec.cell(1.5 * ph.rho_s * phi, old=1.5 * ph.rho_s * phi_old),
-                 convection=dec.velocity([1.5 * ph.rho_s * g.face_value(phi, flux[0][a], a, ctx.scheme) * flux[0][a]
-                                          for a in range(g.dim)]), scheme=ctx.scheme,
-                 diffusion=dec.face([ctx.face_coefficient(kin.kappa_theta, a) for a in range(g.dim)]),
-                 sink=dec.cell(rate), source=dec.cell(explicit))
-    return dec.transport_equation(theta, terms), theta
+    return dec.equation([theta], energy_balance.declare(ctx, flux, stress_work=stress_work)), theta
 
 
 def pressure(dec: Declarations, coeff, imbalance, *, pin=True):

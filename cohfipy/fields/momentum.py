@@ -25,9 +25,11 @@ import numpy as np
 
 from ..params import G_ACCEL
 from .context import Context
+from . import terms
 from .operators import BlockStencil
 from .solvers import small_inverse, sweep_atol
-from .state import SINGLETS, SOLIDS
+from .state import DOUBLETS, GAS, SINGLETS, SOLIDS
+from .terms import Equation
 
 
 def stress_divergence(grid, u, mu, lam, c, *, laplacian, face_share=None, face_mean=None):
@@ -56,31 +58,39 @@ def stress_divergence(grid, u, mu, lam, c, *, laplacian, face_share=None, face_m
     return out + (bulk - bulk[grid.minus[c]]) / grid.spacing[c]
 
 
-def assemble(ctx: Context, c: int, flux) -> BlockStencil:
-    """The 3-phase system of component c (unknowns u_1, u_2, u_g interleaved per cell)."""
+def declare(ctx: Context, c: int, flux) -> list:
+    """Component c of the three phases' momentum as FiPy's terms (one
+    :class:`~cohfipy.fields.terms.Equation` each for u_1, u_2, u_g): conservative transient and
+    convection with the phase's mass flux, the singlets' and the gas's viscous diffusion implicit,
+    every other force an explicit source, and the drag, singlet-doublet drag and the momentum the
+    mass transfer carries as couplings between the phases."""
     g, ph, loc = ctx.grid, ctx.physics, ctx.loc
     st_new, st_old = ctx.state, ctx.old
     rho = ctx.density
-    blk = BlockStencil(g, 3)
     vertical = c == g.vertical
     share = solids_shares(ctx.alpha)                                # the sizes' shares of the solids stress
     face_share = solids_face_shares(g, share)
     kin = loc.kinetic
     grad_p = g.cell_gradient(st_new.p, c)
     grad_ps = g.cell_gradient(kin.pressure, c)
+    beta_1, beta_2 = ctx.drag
+    # mass transfer carries momentum: singlets lose 2 m1 R_agg u_1, gain 2 m1 R_brk u_2; doublets the reverse
+    r_agg, r_brk = 2.0 * ph.m_1 * loc.r_agg, 2.0 * ph.m_1 * loc.r_brk
+    # drag beta_i (u_g - u_i) on phase i and the opposite on the gas; K21 (u_2 - u_1) on singlets
+    couplings = {SINGLETS: [(0, -(beta_1 + loc.k_21 + r_agg)), (2, beta_1), (1, loc.k_21 + r_brk)],
+                 DOUBLETS: [(1, -(beta_2 + loc.k_21 + r_brk)), (2, beta_2), (0, loc.k_21 + r_agg)],
+                 GAS: [(2, -(beta_1 + beta_2)), (0, beta_1), (1, beta_2)]}
+    equations = []
     for k in range(3):
-        st = blk.fields[k]
-        alpha_new = ctx.alpha[k] + (ctx.floor if k in SOLIDS else 0.0)
-        alpha_old = ctx.alpha_old[k] + (ctx.floor if k in SOLIDS else 0.0)
-        st.transient((rho[k] * alpha_new, rho[k] * alpha_old), ctx.dt, st_old.u[k][c])
-        st.convection([ctx.mass_flux(k, a, flux) for a in range(g.dim)], ctx.scheme)
+        floor = ctx.floor if k in SOLIDS else 0.0
         force = -ctx.alpha[k] * grad_p
         if vertical:   # the imposed mean gradient G and gravity (-|g| along y)
             force = force + ctx.alpha[k] * (ctx.G - rho[k] * G_ACCEL)
+        diffusion = None
         if k in SOLIDS:
             force = force - share[k] * grad_ps
             if k == SINGLETS:   # singlets: div(share mu grad u_1c) implicit, the rest of their share explicit
-                st.diffusion(singlet_viscosity(g, face_share, kin.mu_s, ctx.face_coefficient))
+                diffusion = singlet_viscosity(g, face_share, kin.mu_s, ctx.face_coefficient)
                 force = force + stress_divergence(g, st_new.u[0], kin.mu_s, kin.lambda_s, c, laplacian=False,
                                                   face_share=[f[0] for f in face_share],
                                                   face_mean=ctx.face_coefficient)
@@ -90,30 +100,24 @@ def assemble(ctx: Context, c: int, flux) -> BlockStencil:
                                                   face_mean=ctx.face_coefficient)
         else:
             visc = ctx.alpha[2] * ph.mu_g
-            st.diffusion([g.face_average(visc, a) for a in range(g.dim)])
+            diffusion = [g.face_average(visc, a) for a in range(g.dim)]
             force = force + stress_divergence(g, st_new.u[2], visc, -2.0 / 3.0 * visc, c, laplacian=False)
-        st.source(force)
-    v = g.volume
-    # drag: beta_i (u_g - u_i) on phase i, the opposite on the gas; K21 (u_2 - u_1) on singlets
-    for i, beta in enumerate(ctx.drag):
-        blk.local[i][i] += beta * v
-        blk.couple(i, 2, -beta)
-        blk.local[2][2] += beta * v
-        blk.couple(2, i, -beta)
-    blk.local[0][0] += loc.k_21 * v
-    blk.couple(0, 1, -loc.k_21)
-    blk.local[1][1] += loc.k_21 * v
-    blk.couple(1, 0, -loc.k_21)
-    # mass transfer carries momentum: singlets lose 2 m1 R_agg u_1, gain 2 m1 R_brk u_2; doublets the reverse
-    r_agg, r_brk = 2.0 * ph.m_1 * loc.r_agg, 2.0 * ph.m_1 * loc.r_brk
-    blk.local[0][0] += r_agg * v
-    blk.couple(0, 1, -r_brk)
-    blk.local[1][1] += r_brk * v
-    blk.couple(1, 0, -r_agg)
+        equations.append(Equation(
+            transient=(rho[k] * (ctx.alpha[k] + floor), rho[k] * (ctx.alpha_old[k] + floor)), old=st_old.u[k][c],
+            convection=[ctx.mass_flux(k, a, flux) / g.area(a) for a in range(g.dim)], scheme=ctx.scheme,
+            diffusion=diffusion, source=force, couplings=couplings[k]))
+    return equations
+
+
+def assemble(ctx: Context, c: int, flux) -> BlockStencil:
+    """The 3-phase system of component c (unknowns u_1, u_2, u_g interleaved per cell): the
+    declaration's matrix, with numerics.vanishing = "neighbour"'s row rule where it applies (a
+    constraint, not a term: the FiPy back end refuses that rule)."""
+    blk = terms.assemble(ctx.grid, declare(ctx, c, flux), ctx.dt)
     if ctx.vanishing is not None:
         for k in range(2):
             if ctx.vanishing[k].any():
-                neighbour_rule(blk, k, ctx.vanishing[k], rho[k] * ctx.floor / ctx.dt + ctx.drag[k])
+                neighbour_rule(blk, k, ctx.vanishing[k], ctx.density[k] * ctx.floor / ctx.dt + ctx.drag[k])
     return blk
 
 
@@ -215,5 +219,5 @@ def solve(ctx: Context, c: int, flux, solver, *, tolerance=0.0, coefficients=Tru
     return [x[:, k] for k in range(3)], pressure_coefficients(ctx, blk) if coefficients else None, residual, info
 
 
-__all__ = ["assemble", "solve", "pressure_coefficients", "stress_divergence", "solids_shares",
+__all__ = ["declare", "assemble", "solve", "pressure_coefficients", "stress_divergence", "solids_shares",
            "solids_face_shares", "singlet_viscosity", "neighbour_rule"]

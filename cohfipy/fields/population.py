@@ -19,24 +19,27 @@ from __future__ import annotations
 import numpy as np
 
 from .context import Context
+from . import terms
 from .operators import BlockStencil
+from .terms import Equation
+
+
+def declare(ctx: Context, flux) -> list:
+    """The balance as FiPy's terms (:class:`~cohfipy.fields.terms.Equation` for n_1, then n_2)
+    for face velocities ``flux`` (flux[k][a], m s^-1): each species convected by its own phase,
+    the reactions as couplings of the two (implicit in both: an M-matrix whose columns conserve
+    the particle volume)."""
+    g = ctx.grid
+    return [Equation(transient=(1.0, 1.0), old=old, convection=[flux[k][a] for a in range(g.dim)], scheme=ctx.scheme,
+                     couplings=couplings)
+            for k, (old, couplings) in enumerate((
+                (ctx.old.n_1, [(0, -2.0 * ctx.k_agg), (1, 2.0 * ctx.k_brk)]),
+                (ctx.old.n_2, [(1, -ctx.k_brk), (0, ctx.k_agg)])))]
 
 
 def assemble(ctx: Context, flux) -> BlockStencil:
-    """The coupled 2-species system (unknowns interleaved n_1, n_2 per cell) for face velocities
-    ``flux`` (flux[k][a], m s^-1)."""
-    g = ctx.grid
-    blk = BlockStencil(g, 2)
-    for k, (n_new, n_old) in enumerate(((ctx.state.n_1, ctx.old.n_1), (ctx.state.n_2, ctx.old.n_2))):
-        st = blk.fields[k]
-        st.transient(1.0, ctx.dt, n_old)
-        st.convection([flux[k][a] * g.area(a) for a in range(g.dim)], ctx.scheme)
-    # reactions: rows (n_1, n_2), implicit in both species (an M-matrix, columns conserve volume)
-    blk.local[0][0] += 2.0 * ctx.k_agg * g.volume
-    blk.couple(0, 1, -2.0 * ctx.k_brk)
-    blk.local[1][1] += ctx.k_brk * g.volume
-    blk.couple(1, 0, -ctx.k_agg)
-    return blk
+    """The coupled 2-species system (unknowns interleaved n_1, n_2 per cell)."""
+    return terms.assemble(ctx.grid, declare(ctx, flux), ctx.dt)
 
 
 def solve(ctx: Context, flux, solver):
@@ -58,4 +61,4 @@ def solve(ctx: Context, flux, solver):
     return np.maximum(n_1, 0.0), np.maximum(n_2, 0.0), clipped, info
 
 
-__all__ = ["assemble", "solve"]
+__all__ = ["declare", "assemble", "solve"]
