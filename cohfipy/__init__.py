@@ -15,7 +15,7 @@ __version__ = "0.2.0"
 
 _EXPORTS = {
     "Box": "params", "Cohesion": "params", "Gas": "params", "Numerics": "params", "Options": "params",
-    "Particles": "params", "Roughness": "params", "Scene": "params", "apply_settings": "params",
+    "Particles": "params", "Roughness": "params", "Scene": "params", "Term": "params", "apply_settings": "params",
     "Figure": "model", "Sweep": "model", "load_model": "model",
     "InputError": "errors", "RunError": "errors", "ClosureError": "errors",
     "Physics": "physics",

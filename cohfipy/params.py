@@ -427,6 +427,39 @@ _GROUPS = {"particles": Particles, "cohesion": Cohesion, "box": Box, "options": 
 
 
 @dataclass(frozen=True)
+class Term:
+    """A term a model script adds to a balance, acting in every scene that has it.
+
+    Parameters
+    ----------
+    balance : str
+        ``"granular_energy"``, ``"momentum.singlets"``, ``"momentum.doublets"`` or ``"momentum.gas"``.
+    kind : str
+        ``"source"`` or ``"sink"`` (granular energy, [W m^-3], >= 0) or ``"force"`` (momentum: a
+        vertical body force on the phase [N m^-3], either sign).
+    function : str
+        ``"package.module:function"`` or ``"path/to/file.py:function"``: ``f(phi_1, phi_2,
+        theta)`` of the solid fractions [-] and the granular temperature [m^2 s^-2], numpy
+        arrays (complex in the stability analysis), returning the term per unit volume.
+
+    The function is imported and checked when the scene is built (:mod:`cohfipy.user_terms`).
+
+    Examples
+    --------
+    A sink of granular energy proportional to theta, from a plugin file beside the script:
+
+    >>> import cohfipy as cf
+    >>> term = cf.Term("granular_energy", "sink", "examples/user_terms.py:damping")
+    >>> term.balance, term.kind
+    ('granular_energy', 'sink')
+    """
+
+    balance: str
+    kind: str
+    function: str
+
+
+@dataclass(frozen=True)
 class Scene:
     """A scene: materials, box, initial state, run time, closures and options.
 
@@ -501,6 +534,8 @@ class Scene:
     perturbation: float = 0.0
     end_time: float = 2.0           #: run time [s]
     closures: dict = field(default_factory=dict)
+    #: terms added to the balances (cohfipy.Term), checked when the scene is built
+    terms: tuple = ()
     options: Options = field(default_factory=Options)
     numerics: Numerics = field(default_factory=Numerics)
     name: str = "scene"
@@ -517,6 +552,24 @@ class Scene:
         _check(self, "", "perturbation", 0.0, 0.1)
         _check(self, "", "end_time", 0.0, 1e6, unit="s", low_open=True)
         check_name("name", self.name)
+        if isinstance(self.terms, list):
+            object.__setattr__(self, "terms", tuple(self.terms))
+        if not isinstance(self.terms, tuple):
+            raise InputError("terms", self.terms, "must be a list of cohfipy.Term(balance, kind, function)")
+        if self.terms:
+            from .user_terms import check_term   # imports the plugins: only when a script adds terms
+
+            from .closures import resolve_path
+
+            resolved = []
+            for i, term in enumerate(self.terms):
+                if not isinstance(term, Term):
+                    raise InputError(f"terms[{i}]", term, "must be a cohfipy.Term(balance, kind, function)")
+                # a path relative to the model script being loaded, made absolute now (a run loads it later)
+                term = dataclasses.replace(term, function=resolve_path(term.function))
+                check_term(term, i)
+                resolved.append(term)
+            object.__setattr__(self, "terms", tuple(resolved))
         if not isinstance(self.closures, dict):
             raise InputError("closures", self.closures, "must be a dict {kind: name}")
         from . import closures as registry

@@ -24,6 +24,7 @@ from .closures.kinetic import KineticCoefficients, gas_modified_transport
 from .closures.radial import carnahan_starling, carnahan_starling_derivative, carnahan_starling_g0
 from .differentiable import magnitude
 from .params import G_ACCEL, Scene
+from .user_terms import PHASE_OF
 
 DOUBLET_DIAMETER_RATIO = 2.0 ** (1.0 / 3.0)   # volume-equivalent d_2 / d_1 (docs/closures.md §1)
 
@@ -82,8 +83,11 @@ class Sources:
     mom_g: tuple
     energy: np.ndarray     # (3/2) d(rho_s phi theta)/dt source = gain - loss [W m^-3]
     energy_gain: np.ndarray    # K21|u1-u2|^2 (+ transfer heating, + slip heating) [W m^-3]
-    energy_loss: np.ndarray    # collisional dissipation + J_gas, floored at theta_floor [W m^-3]
+    energy_loss: np.ndarray    # collisional dissipation + J_gas (+ terms' sinks), floored at theta_floor [W m^-3]
     local: Local
+    #: the vertical body forces the scene's terms put on (singlets, doublets, gas) [N m^-3]
+    #: (already in mom_*; the field scenes' momentum declares them as explicit sources)
+    user_force: tuple = (0.0, 0.0, 0.0)
 
 
 class Physics:
@@ -129,6 +133,12 @@ class Physics:
         self._radial_is_cs = self.radial is carnahan_starling
         self._kinetic_keywords = ({"chi_derivative": self.options.chi_derivative}
                                   if registry.accepts_keyword(self.kinetic, "chi_derivative") else {})
+        #: the terms the scene adds to the balances (cohfipy.user_terms), checked
+        self.terms = []
+        if scene.terms:
+            from .user_terms import UserTerm
+
+            self.terms = [UserTerm(t, i) for i, t in enumerate(scene.terms)]
 
     # ------------------------------------------------------------------------------------------
     def mean_pressure_gradient(self, phi_mean):
@@ -156,7 +166,7 @@ class Physics:
 
     def batchable_with(self, other: "Physics") -> bool:
         return (self.names == other.names and self.options == other.options
-                and self.has_gas == other.has_gas)
+                and self.has_gas == other.has_gas and self.scene.terms == other.scene.terms)
 
     def monodisperse_g0(self, phi, *, derivative=False):
         """g0 (and d g0/d phi) of a one-size system of singlets at total phi, from the chosen
@@ -264,6 +274,7 @@ class Physics:
         w_21 = [b - a for a, b in zip(u_1, u_2)]             # u_2 - u_1
         loc = self.local(n_1, n_2, theta, magnitude(w_1), magnitude(w_2), magnitude(w_21), phi=phi,
                          transport=transport, check=check, drag_phi=drag_phi)
+        user_gain, user_loss, user_force = self._terms(loc, theta)
         m_1, m_2, m_g = [], [], []
         for k in range(components):
             drag_1, drag_2 = loc.beta_1 * w_1[k], loc.beta_2 * w_2[k]
@@ -277,19 +288,40 @@ class Physics:
                 s_1 = s_1 + loc.phi_1 * G - self.rho_s * loc.phi_1 * g
                 s_2 = s_2 + loc.phi_2 * G - self.rho_s * loc.phi_2 * g
                 s_g = s_g + loc.eps_g * G - loc.eps_g * self.rho_g * g
+            if k == up and self.terms:
+                s_1, s_2 = s_1 + user_force[0], s_2 + user_force[1]
+                s_g = s_g + user_force[2]
             m_1.append(s_1)
             m_2.append(s_2)
             m_g.append(s_g if self.has_gas else 0.0 * s_1)
         relative = sum(w * w for w in w_21)                                # |u_1 - u_2|^2
-        gain = loc.k_21 * relative + loc.slip_heating
+        gain = loc.k_21 * relative + loc.slip_heating + user_gain
         if self.options.transfer_heating == "mixing":   # mean-flow energy the mass transfer moves
             gain = gain + self.m_1 * (loc.r_agg + loc.r_brk) * relative
         # the floor: sinks scaled by (theta - floor)/(theta + floor), 1 - 2 floor/theta above the floor
         # and bounded below it, so theta (or ln theta) returns smoothly to the floor, never below 0
         floor = self.theta_floor
-        loss = (1.5 * self.rho_s * loc.phi * theta * loc.zeta0 + loc.j_gas) * ((theta - floor) / (theta + floor))
+        loss = ((1.5 * self.rho_s * loc.phi * theta * loc.zeta0 + loc.j_gas + user_loss)
+                * ((theta - floor) / (theta + floor)))
         return Sources(-2.0 * loc.r_agg + 2.0 * loc.r_brk, loc.r_agg - loc.r_brk, tuple(m_1), tuple(m_2),
-                       tuple(m_g), gain - loss, gain, loss, loc)
+                       tuple(m_g), gain - loss, gain, loss, loc, user_force)
+
+    def _terms(self, loc: Local, theta) -> tuple:
+        """(gain [W m^-3], loss [W m^-3], vertical forces on the three phases [N m^-3]) of the
+        scene's terms at this state (0 without terms)."""
+        gain = loss = 0.0
+        force = [0.0, 0.0, 0.0]
+        for term in self.terms:
+            value = term(loc.phi_1, loc.phi_2, theta)
+            if term.balance == "granular_energy":
+                if term.kind == "source":
+                    gain = gain + value
+                else:
+                    loss = loss + value
+            else:
+                k = PHASE_OF[term.balance]
+                force[k] = force[k] + value
+        return gain, loss, tuple(force)
 
     def diagnose(self, n_1, n_2, u_1, u_2, u_g, theta, G, *, phi=None, transport=True) -> Optional[str]:
         """Why the sources at this state are not finite: the first closure whose result fails its

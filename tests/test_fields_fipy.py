@@ -19,12 +19,21 @@ from cohfipy.physics import Physics
 pytestmark = pytest.mark.filterwarnings("ignore")
 
 
-@pytest.fixture(scope="module", params=["upwind", "central"])
+EXAMPLE_TERMS = __import__("os").path.join(__import__("os").path.dirname(__import__("os").path.dirname(
+    __import__("os").path.abspath(__file__))), "examples", "user_terms.py")
+
+
+@pytest.fixture(scope="module", params=["upwind", "central", "upwind with terms"])
 def ctx_and_flux(request):
     """A non-uniform state of a 2-D box (random density, temperature, velocities, fluxes), with
     each convection scheme (numerics.convection: FiPy's UpwindConvectionTerm or
-    CentralDifferenceConvectionTerm)."""
-    scene = cf.apply_settings(cf.Scene(), {"box.cells": "4,6,1", "solids_fraction": 0.02})
+    CentralDifferenceConvectionTerm), and with terms a model script adds (cohfipy.Term: a sink of
+    granular energy, a force on the singlets and on the gas, examples/user_terms.py)."""
+    terms = () if "terms" not in request.param else (
+        cf.Term("granular_energy", "sink", f"{EXAMPLE_TERMS}:damping"),
+        cf.Term("momentum.singlets", "force", f"{EXAMPLE_TERMS}:pull_down_singlets"),
+        cf.Term("momentum.gas", "force", f"{EXAMPLE_TERMS}:constant_lift"))
+    scene = cf.apply_settings(cf.Scene(terms=terms), {"box.cells": "4,6,1", "solids_fraction": 0.02})
     phys = Physics(scene)
     grid = Grid.of(scene.box, "2d")
     rng = np.random.default_rng(5)
@@ -41,7 +50,7 @@ def ctx_and_flux(request):
             cur.flux[k][c] = grid.face_average(cur.u[k][c], c)
     cur.p = 0.01 * rng.standard_normal(grid.n)
     G = phys.mean_pressure_gradient(0.02)
-    ctx = context.build(phys, cur, old, 1e-4, G, 0.02, request.param)
+    ctx = context.build(phys, cur, old, 1e-4, G, 0.02, request.param.split()[0])
     return ctx, cur.flux
 
 

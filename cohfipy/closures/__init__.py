@@ -393,18 +393,20 @@ def resolve_path(name):
     return f"{candidate}:{func_name}" if candidate and os.path.isfile(candidate) else name
 
 
-def _load_path(kind: str, spec: str):
+def load_function(spec: str, parameter: str):
+    """The function a ``"package.module:function"`` or ``"path/to/file.py:function"`` names,
+    imported (a file by its path); any failure is an InputError naming ``parameter``."""
     module_name, _, func_name = spec.rpartition(":")
     if not module_name.strip() or not func_name.strip():
-        raise InputError(f"closures.{kind}", spec, "must be 'package.module:function' or 'path/to/file.py:function'")
+        raise InputError(parameter, spec, "must be 'package.module:function' or 'path/to/file.py:function'")
     try:
         if _is_file_spec(module_name):
             if os.path.isdir(module_name):
-                raise InputError(f"closures.{kind}", spec, f"{module_name!r} is a folder, not a Python file (.py)")
+                raise InputError(parameter, spec, f"{module_name!r} is a folder, not a Python file (.py)")
             if not os.path.isfile(module_name):
-                raise InputError(f"closures.{kind}", spec, f"file {module_name!r} does not exist")
+                raise InputError(parameter, spec, f"file {module_name!r} does not exist")
             if not module_name.endswith(".py"):
-                raise InputError(f"closures.{kind}", spec, f"{module_name!r} is not a Python file (.py)")
+                raise InputError(parameter, spec, f"{module_name!r} is not a Python file (.py)")
             mspec = importlib.util.spec_from_file_location(
                 f"cohfipy_plugin_{abs(hash(os.path.abspath(module_name)))}", module_name)
             module = importlib.util.module_from_spec(mspec)
@@ -414,14 +416,19 @@ def _load_path(kind: str, spec: str):
     except (InputError, KeyboardInterrupt):
         raise
     except ImportError as exc:
-        raise InputError(f"closures.{kind}", spec, f"cannot import module {module_name!r} ({exc})") from None
+        raise InputError(parameter, spec, f"cannot import module {module_name!r} ({exc})") from None
     except BaseException as exc:   # noqa: BLE001 - the plugin module's own error (syntax, raising or exiting at import)
-        raise InputError(f"closures.{kind}", spec, f"importing {module_name!r} failed: {_where(exc)}") from None
+        raise InputError(parameter, spec, f"importing {module_name!r} failed: {_where(exc)}") from None
     func = getattr(module, func_name, None)
     if func is None:
-        raise InputError(f"closures.{kind}", spec, f"module {module_name!r} has no attribute {func_name!r}")
+        raise InputError(parameter, spec, f"module {module_name!r} has no attribute {func_name!r}")
+    return func
+
+
+def _load_path(kind: str, spec: str):
+    func = load_function(spec, f"closures.{kind}")
     _check_signature(kind, func, spec)
-    return Closure(kind, spec, func, _first_line(func), f"plugin {module_name}")
+    return Closure(kind, spec, func, _first_line(func), f"plugin {spec.rpartition(':')[0]}")
 
 
 def lookup(kind: str, name: str | None = None, *, parameter: str | None = None) -> Closure:

@@ -84,8 +84,8 @@ def declare(ctx: Context, c: int, flux) -> list:
     for k in range(3):
         floor = ctx.floor if k in SOLIDS else 0.0
         force = -ctx.alpha[k] * grad_p
-        if vertical:   # the imposed mean gradient G and gravity (-|g| along y)
-            force = force + ctx.alpha[k] * (ctx.G - rho[k] * G_ACCEL)
+        if vertical:   # the imposed mean gradient G and gravity (-|g| along y), and the scene's terms' forces
+            force = force + ctx.alpha[k] * (ctx.G - rho[k] * G_ACCEL) + ctx.src.user_force[k]
         diffusion = None
         if k in SOLIDS:
             force = force - share[k] * grad_ps
