@@ -91,7 +91,21 @@ class Roughness:
 
 @dataclass(frozen=True)
 class Particles:
-    """Primary particles (singlets); seed Table 3 defaults (64 um glass beads)."""
+    """Primary particles (singlets); seed Table 3 defaults (64 um glass beads).
+
+    Parameters: ``d`` diameter [m], ``rho`` material density [kg m^-3], ``e_int`` restitution
+    coefficient [-], ``E`` Young's modulus [Pa], ``nu`` Poisson ratio [-]; each checked against
+    its range (docs/model.md).
+
+    Examples
+    --------
+    A singlet's mass is rho pi d^3 / 6; a doublet (two singlets) has twice it:
+
+    >>> import math, cohfipy as cf
+    >>> p = cf.Particles(d=64e-6, rho=2500.0)
+    >>> round(p.mass / (2500.0 * math.pi * 64e-6**3 / 6), 12)
+    1.0
+    """
 
     d: float = 64e-6        #: diameter d_1 [m]
     rho: float = 2500.0     #: material density rho_s [kg m^-3]
@@ -145,6 +159,19 @@ class Cohesion:
     Give one of ``v_a_crit`` and ``hamaker``, not both; with neither, v_a,crit = 0.34 cm/s. With
     ``hamaker``, v_a,crit comes from the two-particle collision model (cohfipy.collision) and
     cohfipy.collision.resolve_cohesion returns the cohesion with it filled in. ``v_a_crit = 0``: non-cohesive.
+
+    Examples
+    --------
+    v_b,crit follows v_a,crit by the fixed ratio v_b_ratio (seed Table 2):
+
+    >>> import cohfipy as cf
+    >>> c = cf.Cohesion(v_a_crit=0.0059)
+    >>> round(c.v_b_crit / c.v_a_crit, 6)
+    1.502
+    >>> cf.Cohesion(v_a_crit=0.003, hamaker=1e-19)
+    Traceback (most recent call last):
+    ...
+    cohfipy.errors.InputError: cohesion.hamaker = 1e-19: conflicts with cohesion.v_a_crit = 0.003: give one of the two
     """
 
     v_a_crit: Optional[float] = None  #: critical velocity of agglomeration [m s^-1]
@@ -178,7 +205,19 @@ class Cohesion:
 
 @dataclass(frozen=True)
 class Box:
-    """The fully periodic 'unbounded riser' box (seed Table 3); y is vertical."""
+    """The fully periodic 'unbounded riser' box (seed Table 3); y is vertical.
+
+    Examples
+    --------
+    The paper's box is 25 x 112 x 25 cells of 128 um; a 1-D column keeps its height:
+
+    >>> import cohfipy as cf
+    >>> box = cf.Box()
+    >>> box.cells, round(box.size[1] / box.cells[1] * 1e6, 1)
+    ((25, 112, 25), 128.3)
+    >>> cf.apply_settings(cf.Scene(), {"box.cells": "56"}).box.cells      # NY alone: a 1-D column
+    (1, 56, 1)
+    """
 
     size: tuple = (0.3234375e-2, 1.4375e-2, 0.3234375e-2)   #: (W, H, L) [m]
     #: cells along (x, y, z) [-]; one number is NY (a 1-D column: 1, NY, 1), two are NX, NY (a
