@@ -37,15 +37,19 @@ FIXED = ["numerics.dt_initial=1e-4", "numerics.dt_max=1e-4", "numerics.dt_min=2.
          "numerics.frames=1"]
 
 
-def run(kind, cells, end_time, extra=()):
+def run(kind, cells, end_time, extra=(), tree=None):
+    """One configuration as a process; ``tree``: another checkout of cohfipy to run instead (its
+    package and its models/riser.py), for a like-for-like comparison."""
+    env = dict(os.environ, PYTHONPATH=tree) if tree else None
+    riser = os.path.join(tree, "models", "riser.py") if tree else RISER
     with tempfile.TemporaryDirectory() as tmp:
         result, info = os.path.join(tmp, "result.json"), os.path.join(tmp, "info.json")
-        argv = ["run", RISER, "--scene", kind, "--set", f"box.cells={cells}", "--set", f"end_time={end_time}",
+        argv = ["run", riser, "--scene", kind, "--set", f"box.cells={cells}", "--set", f"end_time={end_time}",
                 "--json", result, "--no-progress"]
         for s in [*FIXED, *extra]:
             argv += ["--set", s]
         start = time.perf_counter()
-        proc = subprocess.run([sys.executable, "-c", WRAPPER, info, *argv], capture_output=True, text=True)
+        proc = subprocess.run([sys.executable, "-c", WRAPPER, info, *argv], capture_output=True, text=True, env=env)
         wall = time.perf_counter() - start
         if proc.returncode != 0:
             raise SystemExit(f"{kind} {cells}: {proc.stderr.strip()}")
@@ -75,8 +79,14 @@ def main(argv=None):
     ap.add_argument("--baseline-end-time", type=float, default=0.005, help="... of each FiPy baseline run [s]")
     ap.add_argument("--full", action="store_true", help="also the paper's 2-s runs in 1-D and 2-D")
     ap.add_argument("--out", default=os.path.join(HERE, "results"))
+    ap.add_argument("--against", metavar="TREE", default=None,
+                    help="only compare this checkout with another one (a git worktree of an earlier commit), "
+                         "like for like: the 1-D and 2-D grids run alternately, --repeats times each")
+    ap.add_argument("--repeats", type=int, default=3)
     args = ap.parse_args(argv)
     os.makedirs(args.out, exist_ok=True)
+    if args.against:
+        return against(args)
     rows = []
     for kind, cells in CONFIGS:
         row = run(kind, cells, args.end_time)
@@ -147,6 +157,34 @@ def main(argv=None):
     fig.savefig(os.path.join(args.out, "fields.png"))
     print(f"per-step cost ~ cells^{exponent:.2f}, per sweep ~ cells^{exponent_sweep:.2f}; "
           f"results in {args.out}/fields.json")
+    return 0
+
+
+def against(args):
+    """This checkout against ``args.against``, per step, alternately (the machine is shared: a
+    ratio of runs side by side in one run is what can be trusted); writes fields_against.json."""
+    import subprocess as sp
+
+    def commit(tree):
+        out = sp.run(["git", "-C", tree, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+        return out.stdout.strip() or "?"
+
+    pairs = []
+    for kind, cells in CONFIGS[:2]:
+        here, there = [], []
+        for _ in range(args.repeats):
+            here.append(run(kind, cells, args.end_time))
+            there.append(run(kind, cells, args.end_time, tree=os.path.abspath(args.against)))
+        a = float(np.median([r["per_step_s"] for r in here]))
+        b = float(np.median([r["per_step_s"] for r in there]))
+        same = all(r["steps"] == there[0]["steps"] and r["sweeps"] == there[0]["sweeps"] for r in here)
+        pairs.append(dict(kind=kind, cells=cells, per_step_s=a, other_per_step_s=b, ratio=a / b,
+                          same_steps_and_sweeps=same, runs=here, other_runs=there))
+        print(f"{kind} {cells}: {a * 1e3:.1f} ms/step here, {b * 1e3:.1f} ms/step there: {a / b:.3f}x"
+              f"{'' if same else ' (steps or sweeps differ)'}", flush=True)
+    with open(os.path.join(args.out, "fields_against.json"), "w") as fh:
+        json.dump(dict(machine=machine(), end_time=args.end_time, fixed_step=FIXED, here=commit(ROOT),
+                       there=commit(args.against), pairs=pairs), fh, indent=2)
     return 0
 
 
