@@ -91,7 +91,7 @@ def test_pressure_correction_equals_fipy(ctx_and_flux):
     coeff = [sum(ctx.face_alpha(k, a, flux) * g.face_average(d[k], a) for k in range(3)) for a in range(g.dim)]
     m = gas.imbalance(ctx, flux)
     dec = fipy_terms.Declarations(g)
-    fipy_p = fipy_terms.solve_pressure(dec, coeff, m)
+    fipy_p = fipy_terms.solve_pressure(dec, gas.declare_correction(ctx, flux, d, m))
     from cohfipy.fields.operators import Stencil
 
     st = Stencil(g).diffusion(coeff)

@@ -176,8 +176,7 @@ class Stepper:
         m = gas.imbalance(ctx, face)
         scale = sum(np.sum(np.abs(ctx.face_alpha(k, a, face) * face[k][a])) * g.area(a)
                     for k in range(3) for a in range(g.dim)) + 1e-300
-        coeff = [sum(ctx.face_alpha(k, a, face) * g.face_average(d[k], a) for k in range(3)) for a in range(g.dim)]
-        p_corr = fipy_terms.solve_pressure(dec, coeff, m, self.fipy_solver)
+        p_corr = fipy_terms.solve_pressure(dec, gas.declare_correction(ctx, face, d, m), self.fipy_solver)
         face = [[face[k][a] - g.face_average(d[k], a) * g.face_gradient(p_corr, a) for a in range(g.dim)]
                 for k in range(3)]
         u = [[u_star[k][c] - d[k] * g.cell_gradient(p_corr, c) for c in range(g.dim)] for k in range(3)]

@@ -76,9 +76,11 @@ class Declarations:
         fp = self.fp
         total = None
         for var, eq in zip(variables, equations):
-            new, old = eq.transient
-            coeff = self.cell(new, old=old) if np.ndim(new) else new
-            lhs = fp.TransientTerm(coeff=coeff, var=var)
+            lhs = 0
+            if eq.transient is not None:
+                new, old = eq.transient
+                coeff = self.cell(new, old=old) if np.ndim(new) else new
+                lhs = fp.TransientTerm(coeff=coeff, var=var)
             if eq.convection is not None:
                 term = fp.UpwindConvectionTerm if eq.scheme == "upwind" else fp.CentralDifferenceConvectionTerm
                 lhs = lhs + term(coeff=self.velocity(eq.convection), var=var)
@@ -91,7 +93,8 @@ class Declarations:
                 rhs = rhs + self.cell(eq.source)
             for j, c in eq.couplings:
                 rhs = rhs + self.coupling(coeff=self.cell(c), var=variables[j])
-            total = (lhs == rhs) if total is None else total & (lhs == rhs)
+            one = (rhs == 0) if eq.transient is None else (lhs == rhs)   # a steady equation: 0 == rhs
+            total = one if total is None else total & one
         return total
 
 
@@ -115,25 +118,21 @@ def energy(dec: Declarations, ctx, flux, *, stress_work="dissipative"):
     return dec.equation([theta], energy_balance.declare(ctx, flux, stress_work=stress_work)), theta
 
 
-def pressure(dec: Declarations, coeff, imbalance, *, pin=True):
-    """(equation, p' variable) of the pressure correction div(D grad p') = div(sum alpha U*):
-    ``coeff`` the face coefficient per axis, ``imbalance`` the net volume outflow per cell [m^3/s].
-    ``pin``: one cell held at 0 (for FiPy's direct solver; the mean is removed afterwards)."""
-    fp = dec.fp
+def pressure(dec: Declarations, correction, *, pin=True):
+    """(equation, p' variable) of the pressure correction declared by gas.declare_correction.
+    ``pin``: one cell held at 0 (FiPy's direct solver needs a regular matrix; the mean is removed
+    afterwards), by a coupling of p' to itself there, which always enters the matrix (FiPy's own
+    ImplicitSourceTerm would move it to the right-hand side: no pin at all)."""
+    import dataclasses
+
     g = dec.grid
     p = dec.cell(np.zeros(g.n))
-    source = dec.cell(imbalance / g.volume)
     if pin:
-        # on the right of '==' with a positive rate it has the sign of the left side's diagonal
-        # (FiPy's own ImplicitSourceTerm would move it to the right-hand side: no pin at all)
         mask = np.zeros(g.n)
         mask[0] = 1.0
-        scale = float(np.max(np.abs(coeff[0]))) / min(g.spacing) ** 2 * 1e6
-        pinned = dec.coupling(coeff=dec.cell(mask * scale), var=p)
-        eq = fp.DiffusionTerm(coeff=dec.face(coeff), var=p) == source + pinned
-    else:
-        eq = fp.DiffusionTerm(coeff=dec.face(coeff), var=p) == source
-    return eq, p
+        scale = float(np.max(np.abs(correction.diffusion[0]))) / min(g.spacing) ** 2 * 1e6
+        correction = dataclasses.replace(correction, couplings=[*correction.couplings, (0, -mask * scale)])
+    return dec.equation([p], [correction]), p
 
 
 __all__ = ["Declarations", "population", "momentum", "energy", "pressure"]
@@ -166,8 +165,8 @@ def solve_energy(dec, ctx, flux, *, stress_work="dissipative", solver=None):
     return np.array(theta.value)
 
 
-def solve_pressure(dec, coeff, imbalance, solver=None):
-    eq, p = pressure(dec, coeff, imbalance)
+def solve_pressure(dec, correction, solver=None):
+    eq, p = pressure(dec, correction)
     _solve(eq, p, None, solver)
     value = np.array(p.value)
     return value - value.mean()

@@ -19,8 +19,9 @@ from __future__ import annotations
 import numpy as np
 
 from .context import Context
-from .operators import Stencil
+from . import terms
 from .solvers import sweep_atol
+from .terms import Equation
 
 
 def face_velocities(ctx: Context, u, d, p) -> list:
@@ -44,6 +45,15 @@ def imbalance(ctx: Context, flux) -> np.ndarray:
     return out
 
 
+def declare_correction(ctx: Context, flux, d, m) -> Equation:
+    """The pressure correction as FiPy's terms: 0 == DiffusionTerm(sum_k alpha_k,f d_k,f) p' - m/V,
+    i.e. div(sum_k alpha_k,f d_k,f grad p') = the net volume outflow per volume ``m`` / V of the
+    predicted face velocities (a steady equation: no transient)."""
+    g = ctx.grid
+    coeff = [sum(ctx.face_alpha(k, a, flux) * g.face_average(d[k], a) for k in range(3)) for a in range(g.dim)]
+    return Equation(transient=None, old=None, diffusion=coeff, source=-m / g.volume)
+
+
 def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0, tolerance=0.0):
     """Solve the pressure correction; returns corrected (u, flux), the new p, the relative
     continuity residual before the correction and the solve info. ``tolerance``: the linear
@@ -55,9 +65,7 @@ def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0, tolerance=0.0):
     scale = sum(np.sum(np.abs(ctx.face_alpha(k, a, flux) * flux[k][a])) * g.area(a)
                 for k in range(3) for a in range(g.dim)) + 1e-300
     residual = float(np.sum(np.abs(m)) / scale)
-    coeff = [sum(ctx.face_alpha(k, a, flux) * g.face_average(d[k], a) for k in range(3)) for a in range(g.dim)]
-    st = Stencil(g).diffusion(coeff)
-    st.rhs = -m
+    st = terms.assemble(g, [declare_correction(ctx, flux, d, m)])
     p_corr, info = solver.solve(st.matrix(), st.rhs, where=" (pressure correction)",
                                 atol=sweep_atol(tolerance, scale / np.sqrt(g.n), float(np.linalg.norm(m))))
     new_flux = [[flux[k][a] - g.face_average(d[k], a) * g.face_gradient(p_corr, a) for a in range(g.dim)]
@@ -67,4 +75,4 @@ def correct(ctx: Context, u, flux, d, solver, *, relaxation=1.0, tolerance=0.0):
     return new_u, new_flux, p - np.mean(p), residual, info
 
 
-__all__ = ["face_velocities", "imbalance", "correct"]
+__all__ = ["face_velocities", "imbalance", "declare_correction", "correct"]

@@ -31,7 +31,8 @@ class Equation:
 
     transient : (new, old) coefficients of TransientTerm (the conservative form (c q - c_old
         q_old)/dt; equal for a constant coefficient), with ``old`` the field's value at the
-        previous time level.
+        previous time level; None for a steady equation (the pressure correction: ``0 ==`` the
+        terms on the right).
     convection : per axis, the face velocity times the transported coefficient [m s^-1 x
         coefficient] (FiPy's ConvectionTerm coefficient), or None.
     diffusion : per axis, the face coefficient of DiffusionTerm, or None.
@@ -43,8 +44,8 @@ class Equation:
     scheme : "upwind" or "central" face values of the convection.
     """
 
-    transient: tuple
-    old: np.ndarray
+    transient: Optional[tuple]
+    old: Optional[np.ndarray]
     convection: Optional[list] = None
     diffusion: Optional[list] = None
     sink: Optional[np.ndarray] = None
@@ -55,7 +56,8 @@ class Equation:
 
 
 def _scalar(grid, eq: Equation, dt: float, stencil: Stencil) -> Stencil:
-    stencil.transient(tuple(eq.transient), dt, eq.old)
+    if eq.transient is not None:
+        stencil.transient(tuple(eq.transient), dt, eq.old)
     if eq.convection is not None:
         stencil.convection([eq.convection[a] * grid.area(a) for a in range(grid.dim)], eq.scheme)
     if eq.diffusion is not None:
@@ -67,7 +69,7 @@ def _scalar(grid, eq: Equation, dt: float, stencil: Stencil) -> Stencil:
     return stencil
 
 
-def assemble(grid, equations, dt: float):
+def assemble(grid, equations, dt: float = None):
     """The fast back end: a :class:`Stencil` for one equation, a :class:`BlockStencil` of the
     fields interleaved per cell for several (their couplings in the local blocks)."""
     if len(equations) == 1 and not equations[0].couplings:
