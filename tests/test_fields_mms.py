@@ -127,7 +127,8 @@ def _momentum_context(g, *, u_exact, alpha, beta, k21, r_agg, r_brk, mu_s, lam_s
     physics = SimpleNamespace(rho_s=2500.0, rho_g=0.97, mu_g=mu_g, m_1=M_1, has_gas=False)
     state = SimpleNamespace(p=np.zeros(n), u=u_exact, flux=flux)
     old = SimpleNamespace(u=u_exact)
-    return Context(g, physics, state, old, STEP, 0.0, SimpleNamespace(local=loc), alpha, alpha, None, None, 0.0)
+    return Context(g, physics, state, old, STEP, 0.0, SimpleNamespace(local=loc, user_force=(0.0, 0.0, 0.0)), alpha,
+                   alpha, None, None, 0.0)
 
 
 def test_momentum_three_phases_manufactured_solution_first_order():
