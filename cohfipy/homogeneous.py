@@ -196,7 +196,8 @@ def _series(ode: HomogeneousODE, scenes, z: np.ndarray, clip: float) -> list:
                  beta_1=loc.beta_1, beta_2=loc.beta_2, u_1=u_1, u_2=u_2, u_g=u_g,
                  energy_gain=src.energy_gain, energy_loss=src.energy_loss,
                  phi_1=loc.phi_1, phi_2=loc.phi_2,
-                 mixture_momentum=(zs[2] + zs[3] + zs[4]) * m_ref,   # zero-momentum frame: stays 0
+                 # zero-momentum frame: stays 0 (unless a scene's term puts a net force on the box)
+                 mixture_momentum=(zs[2] + zs[3] + zs[4]) * m_ref,
                  particle_volume=zs[0] + 2.0 * zs[1])                # (n_1 + 2 n_2)/n_ref: stays 1
     out = []
     for i, scene in enumerate(scenes):

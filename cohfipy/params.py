@@ -475,7 +475,7 @@ class Term:
         ``"granular_energy"``, ``"momentum.singlets"``, ``"momentum.doublets"`` or ``"momentum.gas"``.
     kind : str
         ``"source"`` or ``"sink"`` (granular energy, [W m^-3], >= 0) or ``"force"`` (momentum: a
-        vertical body force on the phase [N m^-3], either sign).
+        vertical body force on the phase [N m^-3], > 0 upwards, along +y).
     function : str
         ``"package.module:function"`` or ``"path/to/file.py:function"``: ``f(phi_1, phi_2,
         theta)`` of the solid fractions [-] and the granular temperature [m^2 s^-2], numpy
@@ -604,6 +604,8 @@ class Scene:
             for i, term in enumerate(self.terms):
                 if not isinstance(term, Term):
                     raise InputError(f"terms[{i}]", term, "must be a cohfipy.Term(balance, kind, function)")
+                if self.gas is None and term.balance == "momentum.gas":
+                    raise InputError(f"terms[{i}].balance", term.balance, "this scene has no gas (gas=None)")
                 # a path relative to the model script being loaded, made absolute now (a run loads it later)
                 term = dataclasses.replace(term, function=resolve_path(term.function))
                 check_term(term, i)
@@ -718,6 +720,8 @@ def replace_dotted(scene: Scene, key: str, raw: Any) -> Scene:
     if not isinstance(key, str) or not key:
         raise InputError("--set", key, "must be KEY=VALUE, e.g. cohesion.v_a_crit=0.0059")
     parts = key.split(".")
+    if parts[0] == "terms":
+        raise InputError(key, raw, "terms are added in a model script (cohfipy.Term), not with --set")
     if parts[0] == "closures" and len(parts) == 2:
         kinds = _closure_kinds()
         if parts[1] not in kinds:

@@ -10,9 +10,10 @@ resolves against the script's folder):
 balance               kind       the function returns, per unit volume
 ===================== ========== ===============================================================
 ``granular_energy``   ``source`` a gain of (3/2) rho_s phi theta [W m^-3], >= 0 (explicit)
-``granular_energy``   ``sink``   a loss [W m^-3], >= 0 (implicit, proportional to theta, and
-                                 bounded at the theta floor like the collisional dissipation)
-``momentum.singlets`` ``force``  a vertical body force on the phase [N m^-3] (either sign)
+``granular_energy``   ``sink``   a loss [W m^-3], >= 0 (made implicit as loss/theta x theta, any
+                                 loss: it need not be proportional to theta; bounded at the theta
+                                 floor like the collisional dissipation)
+``momentum.singlets`` ``force``  a vertical body force on the phase [N m^-3], > 0 upwards (+y)
 ``momentum.doublets`` ``force``  the same on the doublets
 ``momentum.gas``      ``force``  the same on the gas
 ===================== ========== ===============================================================
@@ -26,8 +27,11 @@ the real answer as the real part.
 Each term is checked when the scene is built, before any work, at a probe state (three cells,
 dilute to dense, cool to hot): it must import, take the three arguments, return a real, finite
 array of the cells' shape, with the sign its kind requires, and give its real result as the real
-part of a complex call. Every call during a run is checked the same way (a failure is one line
-naming the term, as for a closure).
+part of a complex call, its derivative the imaginary part. Every call during a run is checked for
+shape, sign and finite values (a failure there stops the run, exit 3, naming the term). The
+function sees the local state only: a scene constant it needs (the particle density, say) is the
+plugin's own, and does not follow ``--set``. A plugin should not print: its output would mix
+with ``--json -``.
 """
 from __future__ import annotations
 
@@ -46,8 +50,11 @@ BALANCES = {
 }
 #: which phase a momentum term's force acts on
 PHASE_OF = {"momentum.singlets": 0, "momentum.doublets": 1, "momentum.gas": 2}
-#: the probe state a term is checked at: (phi_1, phi_2, theta)
-PROBE = (np.array([1e-4, 0.01, 0.3]), np.array([1e-6, 1e-3, 0.02]), np.array([1e-8, 1e-4, 1e-2]))
+#: the probe state a term is checked at: (phi_1, phi_2, theta), dilute to dense, cool to hot; not
+#: round numbers, so that a law with a threshold at one (as drag at phi = 0.01) is not probed on it
+PROBE = (np.array([1.07e-4, 1.13e-2, 0.317]), np.array([1.3e-6, 1.17e-3, 2.1e-2]),
+         np.array([1.3e-8, 1.07e-4, 1.1e-2]))
+NAMES = ("phi_1", "phi_2", "theta")
 SIGNED = ("source", "sink")   # kinds whose value must be >= 0
 
 
@@ -76,11 +83,19 @@ class UserTerm:
         if not callable(self.function):
             raise InputError(parameter, term.function, "is not a function")
         try:
-            inspect.signature(self.function).bind(*PROBE)
+            signature = inspect.signature(self.function)
+            signature.bind(*PROBE)
         except TypeError as exc:
             raise InputError(parameter, term.function, f"must take (phi_1, phi_2, theta): {exc}") from None
         except ValueError:   # a builtin without a signature: the probe call decides
-            pass
+            signature = None
+        if signature is not None:   # other names are fine; one of these in another place is a swap
+            positional = [q.name for q in signature.parameters.values()
+                          if q.kind in (q.POSITIONAL_ONLY, q.POSITIONAL_OR_KEYWORD)][:3]
+            for i, name in enumerate(positional):
+                if name in NAMES and NAMES.index(name) != i:
+                    raise InputError(parameter, term.function, f"takes {name!r} as argument {i + 1}; the arguments "
+                                                               "are (phi_1, phi_2, theta), in this order")
         try:
             real = self(*PROBE)
         except ClosureError as exc:
@@ -105,15 +120,18 @@ class UserTerm:
                 raise InputError(parameter, spec, f"{why}: {exc.problem}") from None
             up, down = list(PROBE), list(PROBE)
             up[j], down[j] = PROBE[j] * (1 + 1e-6), PROBE[j] * (1 - 1e-6)
-            central = (self._call(*up) - self._call(*down)) / (2e-6 * PROBE[j])
+            try:
+                central = (self._call(*up) - self._call(*down)) / (2e-6 * PROBE[j])
+            except ClosureError as exc:
+                raise InputError(parameter, spec, exc.problem) from None
             derivative = np.imag(stepped) / h
             same = np.shape(stepped) in (np.shape(real), ()) and np.allclose(np.real(stepped), real, rtol=1e-12, atol=0)
             if not same or not np.allclose(derivative * PROBE[j], central * PROBE[j], rtol=1e-4, atol=1e-6 * scale):
                 raise InputError(parameter, spec, why)
 
     def _call(self, phi_1, phi_2, theta):
-        try:
-            return np.asarray(self.function(phi_1, phi_2, theta))
+        try:   # copies: a plugin that writes into its arguments must not change the caller's state
+            return np.asarray(self.function(np.array(phi_1), np.array(phi_2), np.array(theta)))
         except KeyboardInterrupt:
             raise
         except BaseException as exc:   # noqa: BLE001 - the plugin's own failure, reported as such
@@ -140,9 +158,9 @@ class UserTerm:
 def check_term(term, index: int) -> None:
     """InputError naming ``terms[index]`` unless the :class:`cohfipy.Term` ``term`` is well
     formed (its function checked at the probe state, see the module doc)."""
-    if term.balance not in BALANCES:
+    if not isinstance(term.balance, str) or term.balance not in BALANCES:
         raise InputError(f"terms[{index}].balance", term.balance, f"must be one of {', '.join(BALANCES)}")
-    if term.kind not in BALANCES[term.balance]:
+    if not isinstance(term.kind, str) or term.kind not in BALANCES[term.balance]:
         raise InputError(f"terms[{index}].kind", term.kind,
                          f"must be one of {', '.join(BALANCES[term.balance])} for {term.balance}")
     if not isinstance(term.function, str) or ":" not in term.function:

@@ -37,3 +37,8 @@ def constant_lift(phi_1, phi_2, theta):
 def constant_heating(phi_1, phi_2, theta):
     """A constant gain of granular energy, 1e-3 W m^-3 (a source, >= 0)."""
     return 1e-3 + 0.0 * (phi_1 + theta)
+
+
+def lift_doublets(phi_1, phi_2, theta):
+    """An upward force on the doublets, rho_s phi_2 PULL [N m^-3] (none where there are none)."""
+    return RHO_S * phi_2 * PULL + 0.0 * theta

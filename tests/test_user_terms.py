@@ -67,8 +67,46 @@ def test_a_malformed_term_names_its_field(fields, parameter):
     with pytest.raises(cf.InputError) as info:
         cf.Scene(terms=[cf.Term(*fields)])
     assert info.value.parameter == parameter
+
+
+def test_the_second_term_is_named_as_such():
     with pytest.raises(cf.InputError, match="terms\\[1\\]"):
         cf.Scene(terms=[term("granular_energy", "sink", "damping"), "not a term"])
+
+
+@pytest.mark.parametrize("fields, parameter, says", [
+    ((["granular_energy"], "sink", "x.py:f"), "terms[0].balance", "must be one of"),
+    (("granular_energy", {"a": 1}, "x.py:f"), "terms[0].kind", "must be one of")])
+def test_a_term_field_of_the_wrong_type_is_refused(fields, parameter, says):
+    with pytest.raises(cf.InputError, match=says) as info:
+        cf.Scene(terms=[cf.Term(*fields)])
+    assert info.value.parameter == parameter
+
+
+def test_a_gas_force_in_a_scene_without_gas_and_terms_from_set_are_refused():
+    with pytest.raises(cf.InputError, match="no gas") as info:
+        cf.Scene(gas=None, terms=[term("momentum.gas", "force", "constant_lift")])
+    assert info.value.parameter == "terms[0].balance"
+    with pytest.raises(cf.InputError, match="model script") as info:
+        cf.apply_settings(cf.Scene(), {"terms": 1})
+    assert info.value.parameter == "terms"
+
+
+def test_swapped_arguments_and_a_plugin_writing_into_its_arguments(tmp_path):
+    """(theta, phi_1, phi_2) is refused (a name of the signature in another place is a swap); a
+    function that overwrites its arguments in place changes nothing outside it (it is given
+    copies), so the next scene is still checked at the probe state."""
+    from cohfipy import user_terms
+
+    plugin = tmp_path / "odd.py"
+    plugin.write_text("def swapped(theta, phi_1, phi_2):\n    return 0 * theta\n\n"
+                      "def writes(phi_1, phi_2, theta):\n    theta *= 2.0\n    return 0 * theta\n")
+    with pytest.raises(cf.InputError, match="argument 1"):
+        cf.Scene(terms=[cf.Term("granular_energy", "sink", f"{plugin}:swapped")])
+    probe = [p.copy() for p in user_terms.PROBE]
+    cf.Scene(terms=[cf.Term("granular_energy", "sink", f"{plugin}:writes")])
+    for before, after in zip(probe, user_terms.PROBE):
+        np.testing.assert_array_equal(before, after)
 
 
 def test_the_command_line_refuses_a_bad_term_in_one_line_with_exit_2(tmp_path, bad_plugin):
@@ -117,7 +155,30 @@ def test_a_force_nothing_takes_up_changes_the_mixture_momentum_at_its_rate():
     np.testing.assert_allclose(momentum - momentum[0], 1.0 * (t - t[0]), rtol=1e-6, atol=1e-9)
 
 
+def test_a_force_on_the_doublets_reaches_them():
+    """rho_s phi_2 PULL upwards on the doublets (examples/user_terms.py:lift_doublets): the mixture
+    momentum grows by its integral over the run, the trapezoid rule over the run's own phi_2."""
+    scene = cf.Scene(end_time=0.5, terms=[term("momentum.doublets", "force", "lift_doublets")])
+    result = cf.run(scene, "homogeneous")
+    phys = Physics(scene)
+    t = np.asarray(result.time)
+    force = phys.rho_s * 2.0 * np.asarray(result.series["n_2"]) * phys.v_1 * 0.5   # PULL = 0.5 m s^-2
+    expected = np.concatenate([[0.0], np.cumsum(0.5 * (force[1:] + force[:-1]) * np.diff(t))])
+    momentum = np.asarray(result.series["mixture_momentum"])
+    assert expected[-1] > 0.05                                      # the doublets formed, and were pushed
+    np.testing.assert_allclose(momentum - momentum[0], expected, rtol=2e-3, atol=1e-4 * expected[-1])
+
+
 # ---------------------------------------------------------------------------- the field scenes
+
+def test_a_force_nothing_takes_up_changes_a_field_cells_mixture_momentum_at_its_rate():
+    scene = cf.apply_settings(cf.Scene(terms=[term("momentum.gas", "force", "constant_lift")]),
+                              {"box.cells": "1,1,1", "end_time": 0.05, "numerics.frames": 1})
+    result = cf.run(scene, "1d")
+    t = np.asarray(result.time)
+    momentum = np.asarray(result.series["mixture_momentum"])
+    np.testing.assert_allclose(momentum - momentum[0], 1.0 * (t - t[0]), rtol=1e-6, atol=1e-9)
+
 
 def test_one_field_cell_with_terms_is_the_homogeneous_scene():
     """A single-cell 1-D field run with the example's terms (a damping sink, a pull on the

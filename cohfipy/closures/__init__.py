@@ -395,7 +395,18 @@ def resolve_path(name):
 
 def load_function(spec: str, parameter: str):
     """The function a ``"package.module:function"`` or ``"path/to/file.py:function"`` names,
-    imported (a file by its path); any failure is an InputError naming ``parameter``."""
+    imported (a file by its path, once per process: later calls reuse it); any failure is an
+    InputError naming ``parameter``."""
+    key = (spec, os.path.abspath(spec.rpartition(":")[0]) if _is_file_spec(spec.rpartition(":")[0]) else "")
+    if key not in _FUNCTIONS:
+        _FUNCTIONS[key] = _load_function(spec, parameter)
+    return _FUNCTIONS[key]
+
+
+_FUNCTIONS: dict = {}   # (spec, absolute file) -> the function load_function imported
+
+
+def _load_function(spec: str, parameter: str):
     module_name, _, func_name = spec.rpartition(":")
     if not module_name.strip() or not func_name.strip():
         raise InputError(parameter, spec, "must be 'package.module:function' or 'path/to/file.py:function'")

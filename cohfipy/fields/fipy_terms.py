@@ -9,7 +9,8 @@ checks that the two agree balance by balance, and ``numerics.assembly = "fipy"``
 model through FiPy's equations, rebuilt every sweep and solved by FiPy's default LU solver (its
 tolerance tightened to 1e-12: at its default 1e-5 it returns the previous iterate unchanged): the
 straightforward FiPy version that benchmarks/fields.py times as the baseline. The pressure
-correction, a Poisson equation for p' alone, is written here directly.
+correction is declared too (gas.declare_correction); FiPy's direct solver needs it pinned in one
+cell, which :func:`pressure` adds to the declaration.
 
 Two FiPy behaviours are handled here (docs/fields.md, measured on FiPy 4.0.3): inside coupled equations an
 ImplicitSourceTerm on another variable whose sign does not reinforce the diagonal is silently moved

@@ -15,7 +15,8 @@ are solved together: drag couples them so strongly (beta dt/(rho_g eps_g) >> 1) 
 Gauss-Seidel pass over the phases stalls (docs/fields.md), and FiPy's coupled equations would silently
 drop such couplings; here every coupling goes into the matrix. Every interphase term appears with
 opposite signs in the two rows it couples, the pressure and body forces sum to a gradient and a
-zero-mean force, and the stresses are divergences: the mixture momentum of the box is conserved.
+zero-mean force, and the stresses are divergences: the mixture momentum of the box is conserved
+(a scene's terms, cohfipy.Term, may add a net force; it then changes at that force's box mean).
 The parts of the stresses that couple components (grad u^T, the bulk term) and the doublets'
 share of the solids stress are explicit, updated every sweep.
 """
