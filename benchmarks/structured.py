@@ -244,6 +244,25 @@ def write_doc(results, path):
         f.write("\n".join(text))
 
 
+def compact(obj, digits=6):
+    """``obj`` with every float of a case's series and snapshot rounded to ``digits`` significant
+    digits (what the figures and tables can show): the JSON of every structured run stays small
+    enough to keep in the repository. The statistics keep their full precision."""
+    def rounded(x):
+        if isinstance(x, float):
+            return float(f"{x:.{digits}g}")
+        if isinstance(x, list):
+            return [rounded(v) for v in x]
+        if isinstance(x, dict):
+            return {k: rounded(v) for k, v in x.items()}
+        return x
+
+    if isinstance(obj, dict) and "cases" in obj:
+        return {**obj, "cases": {n: {k: (rounded(v) if k in ("series", "snapshot") else v) for k, v in c.items()}
+                                 for n, c in obj["cases"].items()}}
+    return obj
+
+
 def _terminate_as_interrupt():
     """SIGTERM (a scheduler's time limit, `kill`) ends the benchmark as Ctrl-C does, through the
     finally that ends its child run."""
@@ -281,7 +300,7 @@ def main(argv=None):
             data = json.load(open(path)) if os.path.exists(path) else {"cases": {}}
             data["cases"][name], data["machine"] = r, machine()
             with open(path + ".tmp", "w") as f:
-                json.dump(data, f, indent=1)
+                json.dump(compact(data), f, separators=(",", ":"))
             os.replace(path + ".tmp", path)
             print(f"  {r.get('failed') or ''} {r['wall_time']:.0f} s", flush=True)
     ordered = {n: data["cases"][n] for n in CASES if n in data["cases"]}
