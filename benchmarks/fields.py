@@ -163,10 +163,8 @@ def main(argv=None):
 def against(args):
     """This checkout against ``args.against``, per step, alternately (the machine is shared: a
     ratio of runs side by side in one run is what can be trusted); writes fields_against.json."""
-    import subprocess as sp
-
     def commit(tree):
-        out = sp.run(["git", "-C", tree, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
+        out = subprocess.run(["git", "-C", tree, "rev-parse", "--short", "HEAD"], capture_output=True, text=True)
         return out.stdout.strip() or "?"
 
     pairs = []

@@ -138,7 +138,8 @@ class Physics:
         if scene.terms:
             from .user_terms import UserTerm
 
-            self.terms = [UserTerm(t, i) for i, t in enumerate(scene.terms)]
+            # checked when the scene was built: here only loaded (a stability analysis builds many)
+            self.terms = [UserTerm(t, i, check=False) for i, t in enumerate(scene.terms)]
 
     # ------------------------------------------------------------------------------------------
     def mean_pressure_gradient(self, phi_mean):

@@ -39,6 +39,7 @@ import inspect
 
 import numpy as np
 
+from .differentiable import COMPLEX_STEP
 from .errors import ClosureError, InputError
 
 #: balance -> the kinds of term it takes
@@ -73,13 +74,19 @@ class UserTerm:
     """A checked term: ``balance``, ``kind`` and the function, called as ``term(phi_1, phi_2,
     theta)`` with every result checked (ClosureError naming the term)."""
 
-    def __init__(self, term, index: int):
+    def __init__(self, term, index: int, *, check: bool = True):
+        """``check``: run the probe-state checks (the Scene does, when it is built; a Physics of
+        that scene only loads the function again, from the import cache)."""
         from .closures import load_function, resolve_path
 
         self.balance, self.kind, self.spec = term.balance, term.kind, term.function
         self.label = f"terms[{index}] ({term.balance} {term.kind} {term.function})"
         parameter = f"terms[{index}].function"
         self.function = load_function(resolve_path(term.function), parameter)
+        if check:
+            self._check(term, parameter)
+
+    def _check(self, term, parameter):
         if not callable(self.function):
             raise InputError(parameter, term.function, "is not a function")
         try:
@@ -112,7 +119,7 @@ class UserTerm:
         scale = float(np.max(np.abs(real))) + 1e-300
         for j in range(3):
             x = [p.astype(complex) for p in PROBE]
-            h = 1e-20 * PROBE[j]
+            h = COMPLEX_STEP * PROBE[j]
             x[j] = x[j] + 1j * h
             try:
                 stepped = self._call(*x)
