@@ -9,6 +9,7 @@ Ctrl-C; 141 the reader of the output went away (``cohfipy run ... | head``); 1 a
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import sys
 import warnings
@@ -144,10 +145,19 @@ def cmd_sweep(args) -> int:
     model.sweep.check_settings([key for key, _value in parse_settings(args.set or [])])
     scene = apply_settings(model.scene, args.set or [])
     model.sweep.check(scene, args.scene)   # every point's scene and figure, before any folder is made
-    out = io.check_output_dir(args.out if args.out is not None else os.path.join("results", model.sweep.name),
-                              "--out")
-    rows = run_sweep(scene, model.sweep, kind=args.scene, jobs=args.jobs, out_dir=out,
-                     progress=not args.no_progress)
+    with contextlib.ExitStack() as stack:
+        executor = None
+        if args.executor is not None:
+            from . import executors
+
+            executors.check(args.executor)
+            if args.jobs != 1:
+                raise InputError("--jobs", args.jobs, "must be 1 with --executor (its workers run the points)")
+            executor = stack.enter_context(executors.open_executor(args.executor))   # refused if it is not there
+        out = io.check_output_dir(args.out if args.out is not None else os.path.join("results", model.sweep.name),
+                                  "--out")
+        rows = run_sweep(scene, model.sweep, kind=args.scene, jobs=args.jobs, out_dir=out,
+                         progress=not args.no_progress, executor=executor)
     keys = list(model.sweep.grid)
     cols = ["agglomerate_fraction", "entrainment_rate", "theta", "slip_singlet", "slip_doublet", "steady"]
     from .report import units_of
@@ -213,6 +223,9 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("sweep", help="run the model's sweep (Case I / Case II), write CSV, JSON, figures")
     model_args(p)
     p.add_argument("--jobs", type=int, default=1, help="worker processes (default 1)")
+    p.add_argument("--executor", metavar="SPEC", help="run the points on dask://HOST:PORT (a dask scheduler), "
+                                                      "dask-local:N (a LocalCluster started here) or mpi "
+                                                      "(mpi4py.futures); docs/distributed.md")
     p.add_argument("--out", metavar="DIR", help="output folder (default results/<sweep name>)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=cmd_sweep)

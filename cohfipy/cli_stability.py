@@ -13,6 +13,7 @@ over solids_fraction and cohesion.v_a_crit the stability map.
 """
 from __future__ import annotations
 
+import contextlib
 import os
 
 import numpy as np
@@ -64,6 +65,10 @@ def run(args) -> int:
     from .stability.analysis import check_modes
 
     check_modes(scene.box)    # before any folder is made
+    if args.executor is not None:
+        from . import executors
+
+        executors.check(args.executor)
     # --json - asks for the answer on standard output: no folder unless --out is given too
     out = None if quiet and args.out is None else io.check_output_dir(
         args.out if args.out is not None else os.path.join("results", f"{scene.name}_stability"), "--out")
@@ -75,7 +80,13 @@ def run(args) -> int:
                                  "frequency": "rad s^-1", "wavelength": "m", "box.size": "m"}}
     sweep = model.sweep
     if sweep is not None and not args.no_map and {"solids_fraction", "cohesion.v_a_crit"} <= set(sweep.grid):
-        document["map"] = stability_map(scene, sweep, out, quiet)
+        with contextlib.ExitStack() as stack:
+            executor = None
+            if args.executor is not None:
+                from . import executors
+
+                executor = stack.enter_context(executors.open_executor(args.executor))
+            document["map"] = stability_map(scene, sweep, out, quiet, executor)
     if args.options:
         from .stability.analysis import option_sensitivity
 
@@ -100,8 +111,9 @@ def run(args) -> int:
     return 0
 
 
-def stability_map(scene, sweep, out, quiet) -> dict:
-    """The map over the sweep's (phi, v_a,crit) range, its points marked; returns its JSON part."""
+def stability_map(scene, sweep, out, quiet, executor=None) -> dict:
+    """The map over the sweep's (phi, v_a,crit) range, its points marked; returns its JSON part.
+    ``executor``: a concurrent.futures.Executor to spread the map's lines of constant v_a,crit over."""
     from . import io, plots
     from .stability.maps import plane, point_rows
 
@@ -110,9 +122,15 @@ def stability_map(scene, sweep, out, quiet) -> dict:
     phis = np.geomspace(min(phis_case), max(phis_case), MAP_PHI)
     vs = np.linspace(min(v_case), max(v_case), MAP_V) if len(v_case) > 1 else np.array(v_case)
     scenes, points = plane(scene, phis, vs)
-    grid_rows = point_rows(scenes, points)
     case_scenes, case_points = plane(scene, phis_case, v_case)
-    case_rows = point_rows(case_scenes, case_points)
+    # one task a line of constant v_a,crit, its points one batched integration, with or without an
+    # executor: a map is the same whichever runs it
+    lines = [(scenes[i:i + len(phis)], points[i:i + len(phis)]) for i in range(0, len(scenes), len(phis))]
+    lines += [(case_scenes[i:i + len(phis_case)], case_points[i:i + len(phis_case)])
+              for i in range(0, len(case_scenes), len(phis_case))]
+    done = list((executor.map if executor is not None else map)(point_rows, *zip(*lines)))
+    grid_rows = [r for rows in done[:len(vs)] for r in rows]
+    case_rows = [r for rows in done[len(vs):] for r in rows]
     if not quiet:
         print(f"  the sweep's cases ({sweep.name}):")
         print(f"    {'phi':>9} {'v_a,crit [m/s]':>15} {'grid growth [1/s]':>18} {'continuum [1/s]':>16} "
@@ -134,6 +152,8 @@ def add_arguments(p) -> None:
     p.add_argument("--json", metavar="PATH|-", help="write the JSON report (- for standard output only)")
     p.add_argument("--out", metavar="DIR", help="folder for the JSON and figures (default results/<name>_stability)")
     p.add_argument("--no-map", action="store_true", help="skip the (phi, v_a,crit) map of a sweep model")
+    p.add_argument("--executor", metavar="SPEC", help="compute the map on dask://HOST:PORT, dask-local:N or mpi "
+                                                      "(as cohfipy sweep --executor; docs/distributed.md)")
     p.add_argument("--options", action="store_true",
                    help="also: how the answer moves with each alternative of the model's options")
 

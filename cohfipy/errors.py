@@ -13,6 +13,9 @@ class InputError(ValueError):
         self.allowed = allowed
         super().__init__(f"{parameter} = {value!r}: {allowed}")
 
+    def __reduce__(self):   # rebuilt from its parts where it crosses to another process
+        return type(self), (self.parameter, self.value, self.allowed)
+
 
 class RunError(RuntimeError):
     """A run that could not finish (integrator failure, divergence); says where and when."""
@@ -24,6 +27,9 @@ class ClosureError(RunError):
     def __init__(self, kind, label, problem):
         self.kind, self.label, self.problem = kind, label, problem
         super().__init__(f"closure {kind} '{label}' {problem}")
+
+    def __reduce__(self):
+        return type(self), (self.kind, self.label, self.problem)
 
 
 #: exit statuses of the command line (documented in docs/usage.md)

@@ -25,7 +25,10 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
     The JSON says whether the set is ``complete``; a sweep with failed points, or one interrupted
     (Ctrl-C: the JSON is written, ``interrupted``, the figures are not redrawn), is marked
     incomplete, and so are the titles of figures drawn from an incomplete set.
-    ``executor``: any ``concurrent.futures.Executor`` (e.g. mpi4py.futures on a cluster); by
+    ``executor``: any ``concurrent.futures.Executor`` (a dask ``Client.get_executor()``,
+    mpi4py.futures, a ``ProcessPoolExecutor``; cohfipy.executors opens them from ``--executor``),
+    each point one task; a point whose worker was lost is submitted again, up to WORKER_RETRIES
+    times (dask's scheduler itself re-runs the tasks of a worker that died), and is kept once. By
     default a process pool of ``jobs`` workers, or in-process for ``jobs == 1``. On Ctrl-C the
     default pool's workers are terminated at once (the running chunks are lost, the finished
     points kept); an executor given here is shut down without waiting.
@@ -43,7 +46,8 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
                bar_format="{l_bar}{bar}| {n:.1f}/{total} scenes [{elapsed}<{remaining}]")
     failures = []
 
-    chunks = batches(tasks, jobs) if batch else [[i] for i in range(len(tasks))]
+    # on an executor each point is one task: the unit a lost worker's scheduler re-runs
+    chunks = batches(tasks, jobs) if batch and executor is None else [[i] for i in range(len(tasks))]
 
     shown = [0.0]   # scenes' worth of progress shown on the bar
 
@@ -59,8 +63,9 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
             else:
                 rows[i] = row
         advance(float(sum(r is not None for r in rows) + len(failures)))
-        if csv_path:
+        if csv_path:   # both streamed, in grid order, as points finish
             io.write_csv([r for r in rows if r is not None], csv_path)
+            _write_json(sweep, rows, failures, tasks, out_dir, running=True)
 
     try:
         if executor is None and jobs == 1:
@@ -84,16 +89,7 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
                     else:
                         failures.append((tasks[chunk[0]][0], error))
         else:
-            futures = {executor.submit(run_reports, [tasks[i] for i in chunk]): chunk for chunk in chunks}
-            try:
-                for fut in as_completed(futures):
-                    try:
-                        finished(futures[fut], fut.result())
-                    except RunError as exc:
-                        failures.append((tasks[futures[fut][0]][0], str(exc)))
-            except KeyboardInterrupt:
-                executor.shutdown(wait=False, cancel_futures=True)
-                raise
+            _run_on(executor, tasks, finished, failures)
     except KeyboardInterrupt:
         bar.close()
         if out_dir:
@@ -126,6 +122,44 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
     return done
 
 
+#: times a point whose worker was lost (any failure other than the point's own RunError) is
+#: submitted again before it counts as failed
+WORKER_RETRIES = 2
+
+
+def _run_on(executor, tasks, finished, failures):
+    """Every task on ``executor``, one point a task; ``finished([i], rows)`` as each returns."""
+    attempts = {}
+
+    def submit(i):
+        attempts[i] = attempts.get(i, 0) + 1
+        return executor.submit(run_reports, [tasks[i]])
+
+    pending = {}
+    try:
+        for i in range(len(tasks)):
+            pending[submit(i)] = i
+        while pending:
+            fut = next(as_completed(pending))
+            i = pending.pop(fut)
+            try:
+                finished([i], fut.result())
+            except RunError as exc:   # the point's own failure: running it again gives the same
+                failures.append((tasks[i][0], str(exc)))
+            except Exception as exc:   # the worker, not the point (KilledWorker, a broken pool)
+                why = f"its worker was lost ({type(exc).__name__}: {exc})"
+                if attempts[i] > WORKER_RETRIES:
+                    failures.append((tasks[i][0], f"{why}, {attempts[i]} times"))
+                    continue
+                try:
+                    pending[submit(i)] = i
+                except Exception:   # an executor that cannot take work any more
+                    failures.append((tasks[i][0], why))
+    except KeyboardInterrupt:
+        executor.shutdown(wait=False, cancel_futures=True)
+        raise
+
+
 def _ignore_sigint():
     """Pool workers leave Ctrl-C (sent to the whole process group by a terminal) to the parent,
     which stops the pool and keeps the finished points. SIGTERM gets its default back (a forked
@@ -143,15 +177,17 @@ def _run_chunk(args):
         return chunk, None, str(exc)
 
 
-def _write_json(sweep, rows, failures, tasks, out_dir, *, interrupted=False, figures=()):
-    """The sweep's JSON: rows, failures, and whether the set (points and figures) is complete."""
+def _write_json(sweep, rows, failures, tasks, out_dir, *, interrupted=False, figures=(), running=False):
+    """The sweep's JSON: rows, failures, and whether the set (points and figures) is complete;
+    ``running``: written while points are still out (complete is then false)."""
     from .report import units_of
 
     done = [r for r in rows if r is not None]
     keys = sorted({k for r in done for k in r})
     figures = list(figures)
-    io.write_json({"sweep": sweep.name, "grid": sweep.grid, "complete": len(done) == len(tasks) and not interrupted,
-                   "interrupted": interrupted, "points": len(tasks), "finished": len(done),
+    complete = len(done) == len(tasks) and not interrupted and not running
+    io.write_json({"sweep": sweep.name, "grid": sweep.grid, "complete": complete,
+                   "running": running, "interrupted": interrupted, "points": len(tasks), "finished": len(done),
                    "figures": figures, "figures_complete": len(figures) == len(sweep.figures),
                    "rows": done, "failures": [dict(point=p, error=e) for p, e in failures],
                    "units": units_of(keys)},   # the rows' keys, the grid's among them

@@ -1,0 +1,89 @@
+"""Executors for work beyond one process: sweeps and stability maps on dask.distributed or MPI.
+
+``--executor`` takes one of
+
+- ``dask://HOST:PORT``: a running dask.distributed scheduler (``dask scheduler`` on one machine,
+  ``dask worker HOST:PORT`` on each of the others; docs/distributed.md);
+- ``dask-local:N``: a dask LocalCluster of N single-threaded worker processes on this machine,
+  started for the run and closed after it;
+- ``mpi``: mpi4py.futures' MPIPoolExecutor (under ``mpiexec -n N python -m mpi4py.futures``).
+
+Each is used as a ``concurrent.futures.Executor`` (dask's ``Client.get_executor()``), so the
+sweep's loop is the one any executor (e.g. a ``ProcessPoolExecutor``) gets from Python.
+"""
+from __future__ import annotations
+
+import contextlib
+import logging
+
+from .errors import InputError
+
+#: seconds to wait for a dask scheduler to answer before the address is refused
+CONNECT_TIMEOUT = 10
+MAX_LOCAL_WORKERS = 64
+FORMS = "dask://HOST:PORT, dask-local:N (1 <= N <= 64) or mpi"
+
+
+def parse(spec: str) -> tuple:
+    """``spec`` -> (kind, argument): ("dask", "tcp://HOST:PORT"), ("dask-local", N) or ("mpi", None);
+    InputError naming --executor for anything else."""
+    text = str(spec).strip()
+    if text.startswith("dask://"):
+        host, sep, port = text[len("dask://"):].rpartition(":")
+        if sep and host and port.isdigit() and 0 < int(port) < 65536 and "/" not in host:
+            return "dask", f"tcp://{host}:{int(port)}"
+    elif text.startswith("dask-local:"):
+        n = text[len("dask-local:"):]
+        if n.isdigit() and 1 <= int(n) <= MAX_LOCAL_WORKERS:
+            return "dask-local", int(n)
+    elif text == "mpi":
+        return "mpi", None
+    raise InputError("--executor", spec, f"must be {FORMS}")
+
+
+def check(spec: str) -> tuple:
+    """Parse ``spec`` and check that what it needs is installed (InputError, before any work)."""
+    kind, arg = parse(spec)
+    try:
+        if kind == "mpi":
+            import mpi4py.futures  # noqa: F401
+        else:
+            import distributed  # noqa: F401
+    except ImportError:
+        need = "mpi4py (pip install mpi4py, with an MPI library)" if kind == "mpi" else \
+            "dask.distributed (pip install -e '.[distributed]')"
+        raise InputError("--executor", spec, f"needs {need}, which is not installed") from None
+    return kind, arg
+
+
+@contextlib.contextmanager
+def open_executor(spec: str):
+    """The executor ``spec`` names, for the length of the with-block (a LocalCluster it started is
+    closed after it). A scheduler that does not answer is refused in one line (InputError)."""
+    kind, arg = check(spec)
+    if kind == "mpi":
+        from mpi4py.futures import MPIPoolExecutor
+
+        with MPIPoolExecutor() as pool:
+            yield pool
+        return
+    from distributed import Client, LocalCluster
+
+    with contextlib.ExitStack() as stack:
+        if kind == "dask-local":
+            # one thread a worker: the solvers are numpy-bound, and threads would share one GIL
+            cluster = stack.enter_context(LocalCluster(n_workers=arg, threads_per_worker=1, processes=True,
+                                                       dashboard_address=None, silence_logs=logging.ERROR))
+            address = cluster.scheduler_address
+        else:
+            address = arg
+        try:
+            client = stack.enter_context(Client(address, timeout=CONNECT_TIMEOUT))
+        except OSError as exc:   # distributed raises OSError (a TimeoutError) when nothing answers
+            raise InputError("--executor", spec, f"no dask scheduler answered at {address} within "
+                                                 f"{CONNECT_TIMEOUT} s ({type(exc).__name__}); start one "
+                                                 "with 'dask scheduler'") from None
+        yield client.get_executor(pure=False)
+
+
+__all__ = ["CONNECT_TIMEOUT", "FORMS", "check", "open_executor", "parse"]
