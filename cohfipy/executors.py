@@ -83,7 +83,29 @@ def open_executor(spec: str):
             raise InputError("--executor", spec, f"no dask scheduler answered at {address} within "
                                                  f"{CONNECT_TIMEOUT} s ({type(exc).__name__}); start one "
                                                  "with 'dask scheduler'") from None
+        if kind == "dask-local":
+            client.register_plugin(_ignore_sigint_plugin())
         yield client.get_executor(pure=False)
+
+
+def _ignore_sigint_plugin():
+    """A worker plugin: the workers of a LocalCluster share the terminal's process group, so Ctrl-C
+    reaches them too; they leave it to the sweep's process, which stops the cluster and keeps the
+    finished points (as the local pool's workers do). Registered plugins also set up workers that
+    a nanny restarts."""
+    from distributed import WorkerPlugin
+
+    class IgnoreSigint(WorkerPlugin):
+        name = "cohfipy-ignore-sigint"
+
+        def setup(self, worker):
+            import signal
+            import threading
+
+            if threading.current_thread() is threading.main_thread():
+                signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+    return IgnoreSigint()
 
 
 __all__ = ["CONNECT_TIMEOUT", "FORMS", "check", "open_executor", "parse"]

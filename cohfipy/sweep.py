@@ -156,7 +156,9 @@ def _run_on(executor, tasks, finished, failures):
                 except Exception:   # an executor that cannot take work any more
                     failures.append((tasks[i][0], why))
     except KeyboardInterrupt:
-        executor.shutdown(wait=False, cancel_futures=True)
+        for fut in pending:   # not every executor's shutdown takes cancel_futures (dask's does not)
+            fut.cancel()
+        executor.shutdown(wait=False)
         raise
 
 
