@@ -47,13 +47,14 @@ def _cases():
         for kind in ("1d", "2d"):
             cases[f"{kind}_noncohesive_phi{phi}"] = (kind, [f"solids_fraction={phi}", *NON_COHESIVE])
     # the numerics study (speed-accuracy raw data): grid, step, sweep tolerance
-    cases["1d_phi0.04_56cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,56,1"])
-    cases["1d_phi0.04_224cells"] = ("1d", ["solids_fraction=0.04", "box.cells=1,224,1"])
-    for dt in ("1.25e-4", "6.25e-5"):
-        cases[f"1d_phi0.04_dtmax{dt}"] = ("1d", ["solids_fraction=0.04", f"numerics.dt_max={dt}"])
+    for phi in (0.00225, 0.01, 0.04):   # each of the speed-accuracy chart's cases (v_a,crit 0.34 cm/s)
+        cases[f"1d_phi{phi}_56cells"] = ("1d", [f"solids_fraction={phi}", "box.cells=1,56,1"])
+        cases[f"1d_phi{phi}_224cells"] = ("1d", [f"solids_fraction={phi}", "box.cells=1,224,1"])
+        cases[f"1d_phi{phi}_dtmax1.25e-4"] = ("1d", [f"solids_fraction={phi}", "numerics.dt_max=1.25e-4"])
+        cases[f"2d_phi{phi}_13x56"] = ("2d", [f"solids_fraction={phi}", "box.cells=13,56,1"])
+    cases["1d_phi0.04_dtmax6.25e-5"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=6.25e-5"])
     for tol in ("1e-5", "1e-6"):
         cases[f"1d_phi0.04_sweeptol{tol}"] = ("1d", ["solids_fraction=0.04", f"numerics.sweep_tolerance={tol}"])
-    cases["2d_phi0.04_13x56"] = ("2d", ["solids_fraction=0.04", "box.cells=13,56,1"])
     # the numerics before: arithmetic face coefficients (which ran away at 2.5e-4 s), 1e-4 s, 1e-6
     old = ["numerics.face_coefficients=arithmetic", "numerics.sweep_tolerance=1e-6"]
     cases["1d_phi0.04_arithmetic_sweeptol1e-6"] = ("1d", ["solids_fraction=0.04", *old])
