@@ -399,6 +399,11 @@ class Numerics:
     #: a mode counts as growing when growth rate x end_time exceeds this many e-folds [-]; 6.9 =
     #: ln 1000: a disturbance grows a thousandfold over the run (a 1e-4 seed reaches 0.1)
     auto_efolds: float = 6.9
+    #: where the drag closure jumps at phi, which branches' growing modes decide: "both" (a seeded
+    #: field carries cells across the jump at once; benchmarks/speed_accuracy.py: at phi = 0.01 the
+    #: homogeneous answer, which "own" picks, is 20x off the 2-D plane's f_agg) or "own" (the
+    #: closure's branch at phi, which infinitesimal disturbances keep: the rule before)
+    auto_branches: str = "both"
 
     def __post_init__(self):
         object.__setattr__(self, "rtol", check_rtol("numerics.rtol", self.rtol))
@@ -443,6 +448,8 @@ class Numerics:
         if self.stability_basis not in ("grid", "continuum"):
             raise InputError("numerics.stability_basis", self.stability_basis, "must be one of grid, continuum")
         _check(self, "numerics.", "auto_efolds", 0.0, 100.0)
+        if self.auto_branches not in ("both", "own"):
+            raise InputError("numerics.auto_branches", self.auto_branches, "must be one of both, own")
 
 
 def _closure_kinds():

@@ -113,19 +113,43 @@ def test_the_auto_rule(growing, box_x, expected):
 
 
 def test_auto_runs_homogeneous_where_stable_and_says_why(capsys):
-    assert main(["run", RISER, "--json", "-"]) == 0
+    assert main(["run", RISER, "--set", "solids_fraction=0.00225", "--json", "-"]) == 0
     rep = json.loads(capsys.readouterr().out)
     assert rep["scene"] == "homogeneous"
-    assert "stable" in rep["scene_reason"] and rep["growth_rate"] < 0
+    assert "stable" in rep["scene_reason"] and 0 < rep["growth_rate"] * 2.0 < 6.9   # 0.26 s^-1: 0.5 e-folds
     assert len(rep["wavevector"]) == 3
-    assert "jump" in rep["stability_warning"]          # phi = 0.01: the other branch grows
+    assert rep["stability_warning"] is None
     assert rep["units"]["growth_rate"] == "s^-1" and rep["units"]["wavevector"] == "m^-1"
+
+
+def test_across_a_drag_jump_the_branch_that_grows_decides():
+    """phi = 0.01 sits on Koch-Hill-Benyahia's jump: its own branch decays (-0.03 s^-1), the other
+    grows at 12 s^-1 (vertical and oblique). The seeded 2-D plane there forms strands, and the
+    homogeneous answer is 20x off its f_agg (benchmarks/speed_accuracy.py), so "both" (the default)
+    sends it to the plane; "own" (the rule before) keeps the homogeneous answer, with the warning."""
+    from cohfipy import homogeneous
+
+    scene = cf.Scene(solids_fraction=0.01)
+    both = analysis.decide(scene, homogeneous.run(scene))
+    assert both.kind == "2d" and "other branch" in both.reason and "jump" in both.warning
+    assert both.growth_rate == pytest.approx(12.0, rel=0.05)
+    full = analysis.analyse(scene)
+    assert full["scene"] == "2d" and full["growth_rate"] == pytest.approx(both.growth_rate, rel=1e-9)
+    assert full["mechanism"]["family"] == full["fastest_mode"]["family"]
+    own = cf.apply_settings(scene, {"numerics.auto_branches": "own"})
+    kept = analysis.decide(own)
+    assert kept.kind == "homogeneous" and kept.growth_rate < 0 and "jump" in kept.warning
+    assert analysis.analyse(own, with_mechanism=False)["scene"] == "homogeneous"
+    # a run too short for the other branch to grow a thousandfold (12 s^-1 x 0.5 s = 6 e-folds) stays 0-D
+    assert analysis.decide(cf.apply_settings(scene, {"end_time": 0.5})).kind == "homogeneous"
+    with pytest.raises(cf.InputError, match="numerics.auto_branches"):
+        cf.apply_settings(scene, {"numerics.auto_branches": "either"})
 
 
 def test_auto_agrees_with_the_analysis_on_the_paper_cases():
     from cohfipy import homogeneous
 
-    for phi, expected in ((0.00225, "homogeneous"), (0.04, "2d")):
+    for phi, expected in ((0.00225, "homogeneous"), (0.01, "2d"), (0.04, "2d")):
         scene = cf.Scene(solids_fraction=phi)
         decision = analysis.decide(scene, homogeneous.run(scene))
         full = analysis.analyse(scene, with_mechanism=False)

@@ -125,22 +125,22 @@ def analyse(scene, *, with_mechanism: bool = True) -> dict:
         entry = {"label": label, "solids_fraction": side.solids_fraction, "base_state": dataclasses.asdict(base)}
         for basis in BASES:
             entry[basis] = _basis_report(lin, box, basis, end_time)
-        entry["_base"] = base
+        entry["_base"], entry["_scene"] = base, side
         out_sides.append(entry)
     own = out_sides[0]
     rep = own[num.stability_basis]
-    worst, base = rep["fastest"], own.pop("_base")
-    growing = [f for f in FAMILIES if f in rep["families"]
-               and rep["families"][f]["growth_rate"] * end_time > num.auto_efolds]
-    kind, reason = choose(growing, worst, end_time, num, box)
-    warning = None
+    worst, base, mech_scene = rep["fastest"], own.pop("_base"), own.pop("_scene")
+    growth = {f: m["growth_rate"] for f, m in rep["families"].items()}
+    others, other_sides = [], []
     for other in out_sides[1:]:
-        other.pop("_base")
-        fast = other[num.stability_basis]["fastest"]
-        if fast is not None and (worst is None or fast.growth_rate > worst.growth_rate) and fast.growth_rate > 0:
-            warning = (f"phi = {scene.solids_fraction:g} sits on the drag law's jump: across it the uniform "
-                       f"state grows at {fast.growth_rate:.3g} s^-1 ({fast.family} {tuple(fast.index)}), so a "
-                       f"finite disturbance that carries cells across the jump splits it")
+        other_sides.append((other.pop("_scene"), other.pop("_base")))
+        o = other[num.stability_basis]
+        others.append(({f: m["growth_rate"] for f, m in o["families"].items()}, o["fastest"]))
+    growing, worst, warning, across = branch_rule(scene, growth, worst, others)
+    if across:   # the mechanism is the other branch's, about its own steady state
+        mech_scene, base = other_sides[[m for _, m in others].index(worst)]
+    kind, reason = choose(growing, worst, end_time, num, box)
+    reason += ACROSS if across else ""
     report = {"scene": kind, "scene_reason": reason, "basis": num.stability_basis,
               "stable": rep["stable"],
               "growth_rate": None if worst is None else worst.growth_rate,
@@ -151,12 +151,39 @@ def analyse(scene, *, with_mechanism: bool = True) -> dict:
               "auto_efolds": num.auto_efolds, "end_time": end_time,
               "warning": warning, "box": {"size": list(box.size), "cells": list(box.cells)}, "sides": out_sides}
     if with_mechanism and worst is not None and worst.growth_rate > 0:
-        report["mechanism"] = mechanism(scene, base, box, worst.family, num.stability_basis)
+        report["mechanism"] = mechanism(mech_scene, base, box, worst.family, num.stability_basis)
     for entry in out_sides:
         for basis in BASES:
             fastest = entry[basis].pop("fastest")
             entry[basis]["fastest"] = None if fastest is None else fastest.to_dict()
     return report
+
+
+ACROSS = (" on the drag law's other branch, across its jump at phi (numerics.auto_branches = both: a seeded "
+          "field carries cells across it at once)")
+
+
+def branch_rule(scene, growth, fastest, others) -> tuple:
+    """(growing families, deciding mode, warning, across) from the scene's own branch (``growth``:
+    {family: fastest growth rate [s^-1]}, ``fastest``: its fastest mode) and, across a drag jump,
+    the ``others`` [(growth, fastest)]. A less stable other branch gives the warning; with
+    numerics.auto_branches = "both" its growing families also decide, and its mode is reported."""
+    num, end_time = scene.numerics, scene.end_time
+
+    def past(g):
+        return [f for f in FAMILIES if f in g and g[f] * end_time > num.auto_efolds]
+
+    growing, warning, across = past(growth), None, False
+    for other_growth, mode in others:
+        if mode is None or mode.growth_rate <= 0 or (fastest is not None and mode.growth_rate <= fastest.growth_rate):
+            continue
+        warning = (f"phi = {scene.solids_fraction:g} sits on the drag law's jump: across it the uniform "
+                   f"state grows at {mode.growth_rate:.3g} s^-1 ({mode.family} {tuple(mode.index)}), so a "
+                   f"finite disturbance that carries cells across the jump splits it")
+        if num.auto_branches == "both" and past(other_growth):
+            growing = [f for f in FAMILIES if f in growing or f in past(other_growth)]
+            fastest, across = mode, True
+    return growing, fastest, warning, across
 
 
 def choose(growing, worst, end_time, num, box) -> tuple:
@@ -194,7 +221,7 @@ def decide(scene, result=None) -> Decision:
     num, box, end_time = scene.numerics, scene.box, scene.end_time
     from .. import homogeneous
 
-    fastest, growing, warning, steady = None, [], None, True
+    steady, own, others = True, None, []
     for n, (_, side) in enumerate(sides(scene)):
         res = result if (n == 0 and result is not None) else homogeneous.run(side)
         steady = steady and bool(res.report.get("steady", True))
@@ -211,13 +238,12 @@ def decide(scene, result=None) -> Decision:
                 best = (float(sc.s[i].real), family, sc.index[i])
         mode = None if best is None else mode_at(lin, box, best[1], best[2], num.stability_basis)
         if n == 0:
-            fastest = mode
-            growing = [f for f, g in fam_growth.items() if g * end_time > num.auto_efolds]
-        elif mode is not None and mode.growth_rate > 0 and (fastest is None or mode.growth_rate > fastest.growth_rate):
-            warning = (f"phi = {scene.solids_fraction:g} sits on the drag law's jump: across it the uniform "
-                       f"state grows at {mode.growth_rate:.3g} s^-1 ({mode.family} {tuple(mode.index)}), so a "
-                       f"finite disturbance that carries cells across the jump splits it")
+            own = (fam_growth, mode)
+        else:
+            others.append((fam_growth, mode))
+    growing, fastest, warning, across = branch_rule(scene, *own, others)
     kind, reason = choose(growing, fastest, end_time, num, box)
+    reason += ACROSS if across else ""
     if not steady:
         reason += "; the homogeneous run is not steady at its end: the analysis freezes its end state"
     return Decision(kind, reason, None if fastest is None else fastest.growth_rate,
@@ -252,6 +278,6 @@ def option_sensitivity(scene) -> list[dict]:
     return rows
 
 
-__all__ = ["Decision", "OPTION_ALTERNATIVES", "analyse", "choose", "decide", "drag_jumps", "mechanism",
-           "option_sensitivity", "sides"]
+__all__ = ["ACROSS", "Decision", "OPTION_ALTERNATIVES", "analyse", "branch_rule", "choose", "decide", "drag_jumps",
+           "mechanism", "option_sensitivity", "sides"]
 
