@@ -1,0 +1,97 @@
+"""The speed-accuracy chart (benchmarks/speed_accuracy.py): its statistics by hand, its verdicts on
+a made-up case, and its committed results: the tables regenerate from the JSON, and what the
+stability analysis says of each case agrees with what the fields show."""
+from __future__ import annotations
+
+import json
+import os
+import sys
+
+import numpy as np
+import pytest
+
+import cohfipy as cf
+from cohfipy.params import apply_settings
+from cohfipy.stability.analysis import decide
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+import speed_accuracy as sa  # noqa: E402
+
+RESULTS = os.path.join(ROOT, "benchmarks", "results", "speed_accuracy.json")
+
+
+def test_window_stats_by_hand():
+    # four batches of 1 s each after t = 1 s, constant within each: means 1, 2, 3, 6 -> 3 +- std/2
+    t = np.linspace(0.0, 5.0, 5001)
+    x = np.select([t < 1, t < 2, t < 3, t < 4], [100.0, 1.0, 2.0, 3.0], 6.0)
+    mean, se = sa.window_stats(t, x, 1.0)
+    batch = np.array([1.0, 2.0, 3.0, 6.0])
+    assert mean == pytest.approx(np.mean(x[t >= 1.0]), rel=1e-12)
+    assert se == pytest.approx(np.std(batch, ddof=1) / 2.0, rel=1e-3)   # sample counts differ by one
+    assert sa.window_stats(t, np.full_like(t, 0.7), 1.0) == (pytest.approx(0.7), 0.0)
+
+
+def _run(label, scene, cells, wall, values, se=0.0, end_time=2.0, default=False):
+    return dict(label=label, scene=scene, cells=cells, wall_time=wall, end_time=end_time, default=default,
+                **{q: dict(mean=v, se=se) for q, v in zip(sa.QUANTITIES, values)})
+
+
+def test_judge_on_a_made_up_case():
+    """The finest run has the most cells; a run is as accurate when within 2 s.e. of the difference;
+    auto's pick is its scene's default run; the cheapest as-accurate run is named."""
+    case = dict(runs=[_run("0-D", "homogeneous", 1, 2.0, (0.10, 5.0, 1e-4), default=True),
+                      _run("1-D", "1d", 112, 80.0, (0.052, 5.1, 2e-4), se=0.001, default=True),
+                      _run("2-D coarse", "2d", 728, 300.0, (0.0515, 5.0, 2e-4), se=0.002),
+                      _run("2-D", "2d", 2800, 1700.0, (0.050, 5.0, 2e-4), se=0.001, default=True),
+                      _run("3-D", "3d", 70000, 2600.0, (0.2, 6.0, 1e-5), end_time=0.25, default=True)],
+                band={"default": dict(agglomerate_fraction=0.1, entrainment_rate=5.0, theta=1e-4),
+                      "a=b": dict(agglomerate_fraction=0.13, entrainment_rate=5.5, theta=1e-4)},
+                auto=dict(scene="2d", own_branch_rule="homogeneous"))
+    case["runs"][-1]["not_compared"] = "0.25 s only"
+    out = sa.judge(case)
+    assert out["finest"] == "2-D"    # the 3-D box is not compared: 0.25 s
+    runs = {r["label"]: r for r in out["runs"]}
+    assert runs["0-D"]["error"]["agglomerate_fraction"] == pytest.approx(1.0)
+    assert runs["0-D"]["as_accurate"]["agglomerate_fraction"] is False
+    # |0.052 - 0.050| = 0.002 <= 2 sqrt(0.001^2 + 0.001^2) = 0.00283; J_s 5.1 vs 5.0 with se 0: no
+    assert runs["1-D"]["as_accurate"]["agglomerate_fraction"] is True
+    assert runs["1-D"]["as_accurate"]["entrainment_rate"] is False
+    assert all(runs["2-D coarse"]["as_accurate"].values())
+    assert out["cheapest_as_accurate"] == "2-D coarse"
+    assert out["floor"]["agglomerate_fraction"] == pytest.approx(2 * 0.001 / 0.050)
+    assert out["auto"]["run"] == "2-D" and out["auto"]["own_branch_rule_run"] == "0-D"
+    assert out["band_relative"]["agglomerate_fraction"] == pytest.approx([0.3])
+    assert "error" not in runs["3-D"]
+
+
+@pytest.fixture(scope="module")
+def chart():
+    if not os.path.exists(RESULTS):
+        pytest.skip("benchmarks/results/speed_accuracy.json not made yet")
+    return json.load(open(RESULTS))
+
+
+def test_the_committed_tables_are_the_ones_the_json_gives(chart, tmp_path):
+    path = tmp_path / "speed_accuracy.md"
+    sa.write_doc(chart, str(path))
+    with open(os.path.join(ROOT, "docs", "speed_accuracy.md")) as f:
+        assert path.read_text() == f.read()
+
+
+def test_the_fields_agree_with_the_homogeneous_scene_exactly_where_the_analysis_says_stable(chart):
+    """Stable (the analysis, computed here): the uniform state's answer is as accurate as the finest
+    field run. Unstable: it is not, and the structured field holds fewer doublets (the strands'
+    higher theta breaks them: f_agg below the homogeneous one) - the direction the chart shows."""
+    for name, case in chart["cases"].items():
+        scene = apply_settings(cf.load_model(os.path.join(ROOT, "models", "riser.py")).scene,
+                               {"solids_fraction": case["solids_fraction"]})
+        stable = decide(scene).kind == "homogeneous"
+        finest = next(r for r in case["runs"] if r["label"] == case["finest"])
+        homogeneous = next(r for r in case["runs"] if r["scene"] == "homogeneous" and r["default"])
+        if stable:
+            assert all(homogeneous["as_accurate"].values()), name
+        else:
+            assert not homogeneous["as_accurate"]["agglomerate_fraction"], name
+            assert finest["agglomerate_fraction"]["mean"] < homogeneous["agglomerate_fraction"]["mean"], name
+        assert case["auto"]["scene"] == decide(scene).kind   # the JSON was made with today's rule
