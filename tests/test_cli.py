@@ -81,7 +81,7 @@ def test_closures_lists_every_kind(capsys):
 def test_sweep_writes_tables_and_figures(models_dir, tmp_path, capsys):
     out = tmp_path / "case1"
     assert main(["sweep", os.path.join(models_dir, "case1.py"), "--out", str(out), "--no-progress",
-                 "--set", "end_time=0.5", "--jobs", "2"]) == 0
+                 "--set", "end_time=0.5", "--jobs", "2", "--scene", "homogeneous"]) == 0
     doc = json.loads((out / "case1.json").read_text())
     rows = doc["rows"]
     assert [r["cohesion.v_a_crit"] for r in rows] == [0.22e-2, 0.34e-2, 0.45e-2, 0.59e-2]
@@ -265,7 +265,8 @@ def test_the_sweep_table_on_the_console_carries_units(tmp_path, capsys):
     import os
 
     root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    assert main(["sweep", os.path.join(root, "models", "case1.py"), "--no-progress", "--out", str(tmp_path)]) == 0
+    assert main(["sweep", os.path.join(root, "models", "case1.py"), "--no-progress", "--out", str(tmp_path),
+                 "--scene", "homogeneous"]) == 0
     lines = capsys.readouterr().out.splitlines()
     names, units = lines[0].split(), lines[1].split()
     assert names[:3] == ["v_a_crit", "agglomerate_fraction", "entrainment_rate"]

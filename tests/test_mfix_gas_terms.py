@@ -60,8 +60,8 @@ def test_koch_sangani_units_and_hand_computation():
 
 def test_option_off_by_default_and_its_effect():
     assert cf.Options().mfix_gas_terms is False
-    base = cf.run(cf.Scene()).report
-    on = cf.run(cf.apply_settings(cf.Scene(), ["options.mfix_gas_terms=true"])).report
+    base = cf.run(cf.Scene(), "homogeneous").report
+    on = cf.run(cf.apply_settings(cf.Scene(), ["options.mfix_gas_terms=true"]), "homogeneous").report
     # the slip production heats the particles (theta up ~10x here), so far fewer collisions stick
     assert on["theta"] > 3 * base["theta"]
     assert on["agglomerate_fraction"] < 0.5 * base["agglomerate_fraction"]

@@ -15,8 +15,13 @@ from cohfipy.params import apply_settings
 from cohfipy.stability.analysis import decide
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-sys.path.insert(0, os.path.join(ROOT, "benchmarks"))
+_BENCH = os.path.join(ROOT, "benchmarks")
+sys.path.insert(0, _BENCH)
 import speed_accuracy as sa  # noqa: E402
+
+# the benchmarks' folder off the path again: its scripts' names must not shadow packages for the rest
+# of the suite (or for the processes it spawns, which inherit sys.path)
+sys.path[:] = [p for p in sys.path if os.path.abspath(p) != _BENCH]
 
 RESULTS = os.path.join(ROOT, "benchmarks", "results", "speed_accuracy.json")
 

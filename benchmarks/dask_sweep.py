@@ -1,12 +1,12 @@
 """A Case II field sweep on a dask LocalCluster of 1 and of 2 workers, as the processes a user starts.
 
-    python benchmarks/distributed.py [--repeats 1] [--end-time 0.25] [--quick]
+    python benchmarks/dask_sweep.py [--repeats 1] [--end-time 0.25] [--quick]
 
 Each timing is ``cohfipy sweep models/case2.py --scene 1d --set end_time=T --executor dask-local:N``
 as a process (start-up, the cluster's start and its workers' imports included), the 1- and
 2-worker runs interleaved round by round so that a load on this shared machine hits both alike.
 The 14 points (v_a,crit = 0.34 and 0.59 cm/s x 7 solids fractions) are 1-D columns of 112 cells.
-Writes benchmarks/results/distributed.json: the times, the speed-up, and whether both sweeps gave
+Writes benchmarks/results/dask_sweep.json: the times, the speed-up, and whether both sweeps gave
 the same numbers. The issue's target: the 2-worker sweep >= 1.8x faster than the 1-worker one.
 """
 from __future__ import annotations
@@ -42,7 +42,7 @@ def main(argv=None):
     speedup = times["1_workers"]["median"] / times["2_workers"]["median"]
     result = {"machine": machine(), "end_time": end_time, "points": len(rows[2]), "times": times,
               "speedup": speedup, "target": 1.8, "same_numbers": same}
-    name = "distributed_quick.json" if args.quick else "distributed.json"
+    name = "dask_sweep_quick.json" if args.quick else "dask_sweep.json"
     with open(os.path.join(args.out, name), "w") as f:
         json.dump(result, f, indent=1)
     print(f"1 worker {times['1_workers']['median']:.1f} s, 2 workers {times['2_workers']['median']:.1f} s: "
