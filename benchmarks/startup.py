@@ -4,10 +4,13 @@
 
 Side by side in one run, interleaved round by round (the machine is shared and noisy: read the
 ratios), against the floor ``python -c "import numpy, scipy"``:
-* ``cohfipy run models/riser.py``: the homogeneous main job, end to end (target <= 1.5 s);
+* ``cohfipy run models/riser.py --scene homogeneous``: the main job's uniform state, end to end
+  (target <= 1.5 s); ``--scene auto`` at phi = 0.00225, where it decides for the homogeneous
+  scene, against ``--scene homogeneous`` there: what auto's decision adds (target <= 5 %);
 * ``cohfipy run models/riser.py --set particles.d=-1``: bad input refused (target <= 1 s);
 * ``cohfipy --version`` and ``cohfipy closures``;
-* ``cohfipy run models/case1_hamaker.py``: a Hamaker-given cohesion (the collision model runs once).
+* ``cohfipy run models/case1_hamaker.py --scene homogeneous``: a Hamaker-given cohesion (the
+  collision model runs once).
 Writes benchmarks/results/startup.json and startup.png.
 """
 from __future__ import annotations
@@ -34,8 +37,10 @@ def commands() -> dict:
         "cohfipy --version": cli + ["--version"],
         "bad --set": cli + ["run", riser, "--set", "particles.d=-1"],
         "cohfipy closures": cli + ["closures"],
-        "run riser": cli + ["run", riser],
-        "run case1_hamaker": cli + ["run", os.path.join(ROOT, "models", "case1_hamaker.py")],
+        "run riser": cli + ["run", riser, "--scene", "homogeneous"],
+        "phi 0.00225 homogeneous": cli + ["run", riser, "--scene", "homogeneous", "--set", "solids_fraction=0.00225"],
+        "phi 0.00225 auto": cli + ["run", riser, "--scene", "auto", "--set", "solids_fraction=0.00225"],
+        "run case1_hamaker": cli + ["run", os.path.join(ROOT, "models", "case1_hamaker.py"), "--scene", "homogeneous"],
     }
 
 
@@ -50,7 +55,9 @@ def main(argv=None):
             t["meets_target"] = t["median"] <= TARGETS[name]
     expected = {"bad --set": 2}
     bad = {n: t["returncode"] for n, t in timings.items() if t["returncode"] != expected.get(n, 0)}
-    result = {"machine": machine(), "repeats": args.repeats, "timings": timings, "unexpected_exit": bad}
+    auto = timings["phi 0.00225 auto"]["median"] / timings["phi 0.00225 homogeneous"]["median"] - 1.0
+    result = {"machine": machine(), "repeats": args.repeats, "timings": timings, "unexpected_exit": bad,
+              "auto_overhead": auto, "auto_overhead_target": 0.05}
     with open(os.path.join(args.out, "startup.json"), "w") as fh:
         json.dump(result, fh, indent=2)
 
@@ -76,6 +83,7 @@ def main(argv=None):
     for n in names:
         t = timings[n]
         print(f"{n:<28} {t['median']:.3f} s  (x{t['ratio_to_floor']:.2f} of the floor)")
+    print(f"--scene auto's decision adds {100 * auto:.1f} % to the homogeneous run (target <= 5 %)")
     if bad:
         print("unexpected exit statuses:", bad)
     return 0
