@@ -20,12 +20,14 @@ Each run's value is its mean over the window 1 s to the end (the structured runs
 homogeneous series over the same window), with the standard error of that mean from BATCHES batch
 means (0 for the homogeneous scene, which does not fluctuate). The error of a run is relative to
 its case's finest run (the most cells; of equal grids the longer window). A run is "as accurate"
-when its difference from the finest is within 2 standard errors of the difference,
-2 sqrt(se^2 + se_finest^2): the finest run's own statistical uncertainty is the floor.
+when its difference from the finest is within the 95 % interval of the difference,
+COVERAGE sqrt(se^2 + se_finest^2) (Student's t, BATCHES - 1 degrees of freedom): the finest run's
+own statistical uncertainty is the floor.
 
 Writes benchmarks/results/speed_accuracy.json, speed_accuracy_<quantity>.png and the tables in
-docs/speed_accuracy.md (both redrawn from the JSON with --redraw). ``--quick`` reruns only the
-homogeneous scenes and the band (about a minute) and takes the field runs from structured.json as they are.
+docs/speed_accuracy.md (both redrawn from the JSON with --redraw, the verdicts judged again).
+``--quick`` reruns only the homogeneous scenes and the band (about a minute) and takes the field
+runs from structured.json as they are.
 """
 from __future__ import annotations
 
@@ -49,6 +51,10 @@ PHIS = (0.00225, 0.01, 0.04)
 QUANTITIES = {"agglomerate_fraction": "f_agg", "entrainment_rate": "J_s", "theta": "θ"}
 RTOLS = (1e-3, 1e-4, 1e-6)
 BATCHES = 4
+#: the 95 % two-sided quantile of Student's t with BATCHES - 1 degrees of freedom (3.18 for 4
+#: batches): a standard error from four batch means is itself uncertain, and 2 (the normal
+#: quantile) would call two windows of one plane's chaotic flow different one time in five
+COVERAGE = 3.1824463052837078
 WINDOW_START = 1.0   # [s], as benchmarks/structured.py for its 2-s runs
 
 
@@ -176,10 +182,10 @@ def judge(case):
         for q in QUANTITIES:
             ref, ref_se = finest[q]["mean"], finest[q]["se"]
             diff = abs(r[q]["mean"] - ref)
-            allowed = 2.0 * np.hypot(r[q]["se"], ref_se)
+            allowed = COVERAGE * np.hypot(r[q]["se"], ref_se)
             r["error"][q] = diff / abs(ref) if ref != 0 else float("nan")
             r["as_accurate"][q] = bool(diff <= allowed) if np.isfinite(allowed) else None
-    case["floor"] = {q: 2.0 * finest[q]["se"] / abs(finest[q]["mean"]) for q in QUANTITIES}
+    case["floor"] = {q: COVERAGE * finest[q]["se"] / abs(finest[q]["mean"]) for q in QUANTITIES}
     default = case["band"].get("default", {})
     case["band_relative"] = {q: sorted(abs(v[q] - default[q]) / abs(default[q]) for k, v in case["band"].items()
                                        if k != "default" and "failed" not in v and default.get(q))
@@ -213,7 +219,7 @@ def draw(data, out_dir):
             if band:
                 ax.axhspan(min(band), max(band), color="0.85", zorder=0,
                            label=f"model options' spread ({len(band)} options)")
-            ax.axhline(floor_y, color="k", ls="--", lw=0.8, label="2 s.e. of the finest run")
+            ax.axhline(floor_y, color="k", ls="--", lw=0.8, label="95 % interval of the finest run")
             for r in case["runs"]:
                 if "failed" in r:
                     continue
@@ -271,8 +277,9 @@ def write_doc(data, path):
             f"means from {data['window_start']:g} s to the end ± the standard error of the mean "
             f"({data['batches']} batch means); errors are relative to the case's finest run; a run is",
             "*as accurate* when its",
-            "difference from the finest is within 2 standard errors of that difference, for f_agg, J_s and θ",
-            "alike. The model's spread is the largest relative change of the homogeneous answer over the",
+            f"difference from the finest is within the 95 % interval of that difference ({COVERAGE:.2f} standard",
+            f"errors: Student's t with {data['batches'] - 1} degrees of freedom), for f_agg, J_s and θ alike.",
+            "The model's spread is the largest relative change of the homogeneous answer over the",
             "alternatives of the model's open options. Wall times are those of the process a user starts.", ""]
     for name, case in data["cases"].items():
         auto = case["auto"]
@@ -300,7 +307,7 @@ def write_doc(data, path):
             text.append(f"| {r['label']} | {r['wall_time']:.3g} s | " + " | ".join(cells) + " | "
                         + " | ".join(errs) + f" | {acc} |")
         spread = {q: (max(v) if v else 0.0) for q, v in case["band_relative"].items()}
-        text += ["", "2 standard errors of the finest run, relative: " + ", ".join(
+        text += ["", "The 95 % interval of the finest run, relative: " + ", ".join(
                      f"{QUANTITIES[q]} {case['floor'][q]:.2g}" for q in QUANTITIES)
                  + ". The model's spread over its options: " + ", ".join(
                      f"{QUANTITIES[q]} {spread[q]:.2g}" for q in QUANTITIES) + "."]
@@ -322,8 +329,12 @@ def main(argv=None):
     args = parse(ap, argv)
     path = os.path.join(args.out, "speed_accuracy.json")
     doc = os.path.join(ROOT, "docs", "speed_accuracy.md")
-    if args.redraw:
+    if args.redraw:   # the verdicts are judged again: they follow from the runs' numbers
         data = json.load(open(path))
+        data["cases"] = {name: judge(case) for name, case in data["cases"].items()}
+        with open(path + ".tmp", "w") as f:
+            json.dump(data, f, indent=1)
+        os.replace(path + ".tmp", path)
         draw(data, args.out)
         write_doc(data, doc)
         return 0

@@ -42,6 +42,12 @@ def _run(label, scene, cells, wall, values, se=0.0, end_time=2.0, default=False)
                 **{q: dict(mean=v, se=se) for q, v in zip(sa.QUANTITIES, values)})
 
 
+def test_the_coverage_factor_is_students_t_for_the_batches():
+    from scipy.stats import t
+
+    assert sa.COVERAGE == pytest.approx(t.ppf(0.975, sa.BATCHES - 1), rel=1e-12)
+
+
 def test_judge_on_a_made_up_case():
     """The finest run has the most cells; a run is as accurate when within 2 s.e. of the difference;
     auto's pick is its scene's default run; the cheapest as-accurate run is named."""
@@ -59,12 +65,12 @@ def test_judge_on_a_made_up_case():
     runs = {r["label"]: r for r in out["runs"]}
     assert runs["0-D"]["error"]["agglomerate_fraction"] == pytest.approx(1.0)
     assert runs["0-D"]["as_accurate"]["agglomerate_fraction"] is False
-    # |0.052 - 0.050| = 0.002 <= 2 sqrt(0.001^2 + 0.001^2) = 0.00283; J_s 5.1 vs 5.0 with se 0: no
+    # |0.052 - 0.050| = 0.002 <= 3.18 sqrt(0.001^2 + 0.001^2) = 0.0045; J_s 5.1 vs 5.0 with se 0: no
     assert runs["1-D"]["as_accurate"]["agglomerate_fraction"] is True
     assert runs["1-D"]["as_accurate"]["entrainment_rate"] is False
     assert all(runs["2-D coarse"]["as_accurate"].values())
     assert out["cheapest_as_accurate"] == "2-D coarse"
-    assert out["floor"]["agglomerate_fraction"] == pytest.approx(2 * 0.001 / 0.050)
+    assert out["floor"]["agglomerate_fraction"] == pytest.approx(3.18245 * 0.001 / 0.050, rel=1e-5)
     assert out["auto"]["run"] == "2-D" and out["auto"]["own_branch_rule_run"] == "0-D"
     assert out["band_relative"]["agglomerate_fraction"] == pytest.approx([0.3])
     assert "error" not in runs["3-D"]
