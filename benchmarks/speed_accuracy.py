@@ -44,6 +44,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
+import structured  # noqa: E402
 from _common import WRAPPER, machine, parse, parser, run_main  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
@@ -66,8 +67,6 @@ def field_runs(phi):
             (f"2d_phi{phi}_va0.34_4s", "2d", "2-D 25×112, 4 s"), (f"3d_phi{phi}", "3d", "3-D 25×112×25")]
     if phi == 0.04:
         runs.insert(3, ("1d_phi0.04_dtmax6.25e-5", "1d", "1-D 112, dt/4"))
-    import structured
-
     return [r for r in runs if r[0] in structured.CASES]   # the 3-D box and 4-s planes only where it has them
 
 
@@ -218,7 +217,7 @@ def draw(data, out_dir):
             band = [b for b in case["band_relative"][q] if b > 0]
             if band:
                 ax.axhspan(min(band), max(band), color="0.85", zorder=0,
-                           label=f"model options' spread ({len(band)} options)")
+                           label="model options' spread")
             ax.axhline(floor_y, color="k", ls="--", lw=0.8, label="95 % interval of the finest run")
             for r in case["runs"]:
                 if "failed" in r:
@@ -280,7 +279,8 @@ def write_doc(data, path):
             f"difference from the finest is within the 95 % interval of that difference ({COVERAGE:.2f} standard",
             f"errors: Student's t with {data['batches'] - 1} degrees of freedom), for f_agg, J_s and θ alike.",
             "The model's spread is the largest relative change of the homogeneous answer over the",
-            "alternatives of the model's open options. Wall times are those of the process a user starts.", ""]
+            "alternatives of the model's open options. Wall times are those of the process a user starts.", "",
+            structured.PRE_FIX, ""]
     for name, case in data["cases"].items():
         auto = case["auto"]
         text += [f"## φ = {case['solids_fraction']:g}", "",
@@ -340,8 +340,6 @@ def main(argv=None):
         return 0
     spath = os.path.join(args.out, "structured.json")
     if args.run_missing and not args.quick:
-        import structured
-
         have = json.load(open(spath))["cases"] if os.path.exists(spath) else {}
         missing = [n for phi in PHIS for n, kind, _ in field_runs(phi)
                    if n not in have and kind != "3d" and n in structured.CASES]

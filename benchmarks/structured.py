@@ -83,6 +83,11 @@ def window_start(end_time):
 
 CASES = _cases()
 
+#: every run in structured.json predates the pressure-work sign fix of the fields' granular energy
+PRE_FIX = ("**Made before the sign fix:** these runs predate the correction (2026-12-18) of the pressure work "
+           "in the field scenes' granular energy, −P_s ∇·u₁, which the fields had with the opposite sign; they "
+           "are to be run again.")
+
 
 def run_case(name, end_time, keep=None):
     """Run one case; ``keep``: a folder to keep its frames and checkpoints in (DIR/NAME; a later
@@ -247,6 +252,7 @@ def write_doc(results, path):
             "the means of its two halves differ by less",
             "than the std (or 0.1 % of the mean, for a state that does not fluctuate) for f_agg, J_s and θ. "
             "Wall time and peak memory are the process's.", "",
+            PRE_FIX, "",
             table(results), ""]
     for name, label in (("structured_histories.png", "histories"), ("structured_dt.png", "time steps"),
                         ("structured_snapshots.png", "snapshots")):

@@ -53,7 +53,6 @@ def format_table(rep: dict, name: str) -> str:
 def run(args) -> int:
     from . import io
     from .cli_common import load
-    from .stability.analysis import analyse
 
     model, scene = load(args)
     if scene.gas is None:
@@ -65,10 +64,23 @@ def run(args) -> int:
     from .stability.analysis import check_modes
 
     check_modes(scene.box)    # before any folder is made
-    if args.executor is not None:
-        from . import executors
+    sweep = model.sweep
+    mapped = sweep is not None and not args.no_map and {"solids_fraction", "cohesion.v_a_crit"} <= set(sweep.grid)
+    with contextlib.ExitStack() as stack:
+        executor = None
+        if args.executor is not None:
+            from . import executors
 
-        executors.check(args.executor)
+            executors.check(args.executor)
+            if mapped:   # connected (or refused) before any work or folder
+                executor = stack.enter_context(executors.open_executor(args.executor))
+        return _report(args, model, scene, quiet, json_path, mapped, executor)
+
+
+def _report(args, model, scene, quiet, json_path, mapped, executor) -> int:
+    from . import io
+    from .stability.analysis import analyse
+
     # --json - asks for the answer on standard output: no folder unless --out is given too
     out = None if quiet and args.out is None else io.check_output_dir(
         args.out if args.out is not None else os.path.join("results", f"{scene.name}_stability"), "--out")
@@ -78,15 +90,8 @@ def run(args) -> int:
         print(format_table(rep, scene.name), flush=True)
     document = {**rep, "units": {"growth_rate": "s^-1", "wavevector": "m^-1", "phase_speed": "m s^-1",
                                  "frequency": "rad s^-1", "wavelength": "m", "box.size": "m"}}
-    sweep = model.sweep
-    if sweep is not None and not args.no_map and {"solids_fraction", "cohesion.v_a_crit"} <= set(sweep.grid):
-        with contextlib.ExitStack() as stack:
-            executor = None
-            if args.executor is not None:
-                from . import executors
-
-                executor = stack.enter_context(executors.open_executor(args.executor))
-            document["map"] = stability_map(scene, sweep, out, quiet, executor)
+    if mapped:
+        document["map"] = stability_map(scene, model.sweep, out, quiet, executor)
     if args.options:
         from .stability.analysis import option_sensitivity
 

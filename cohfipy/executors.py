@@ -15,8 +15,12 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import re
 
 from .errors import InputError
+
+_HOST = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]{0,251}[A-Za-z0-9])?")   # a host name or an IPv4 address
+_NUMBER = re.compile(r"[0-9]{1,5}")                                     # ASCII digits only
 
 #: seconds to wait for a dask scheduler to answer before the address is refused
 CONNECT_TIMEOUT = 10
@@ -30,15 +34,16 @@ def parse(spec: str) -> tuple:
     text = str(spec).strip()
     if text.startswith("dask://"):
         host, sep, port = text[len("dask://"):].rpartition(":")
-        if sep and host and port.isdigit() and 0 < int(port) < 65536 and "/" not in host:
+        if sep and _HOST.fullmatch(host) and _NUMBER.fullmatch(port) and 0 < int(port) < 65536:
             return "dask", f"tcp://{host}:{int(port)}"
     elif text.startswith("dask-local:"):
         n = text[len("dask-local:"):]
-        if n.isdigit() and 1 <= int(n) <= MAX_LOCAL_WORKERS:
+        if _NUMBER.fullmatch(n) and 1 <= int(n) <= MAX_LOCAL_WORKERS:
             return "dask-local", int(n)
     elif text == "mpi":
         return "mpi", None
-    raise InputError("--executor", spec, f"must be {FORMS}")
+    shown = spec if len(str(spec)) <= 80 else f"{str(spec)[:77]}..."
+    raise InputError("--executor", shown, f"must be {FORMS}")
 
 
 def check(spec: str) -> tuple:
@@ -79,7 +84,7 @@ def open_executor(spec: str):
             address = arg
         try:
             client = stack.enter_context(Client(address, timeout=CONNECT_TIMEOUT))
-        except OSError as exc:   # distributed raises OSError (a TimeoutError) when nothing answers
+        except (OSError, ValueError) as exc:   # nothing answers (a TimeoutError), or an address it cannot use
             raise InputError("--executor", spec, f"no dask scheduler answered at {address} within "
                                                  f"{CONNECT_TIMEOUT} s ({type(exc).__name__}); start one "
                                                  "with 'dask scheduler'") from None

@@ -64,7 +64,9 @@ def test_executor_specs(spec, expected):
 @pytest.mark.parametrize("spec", ["", "dask", "dask://", "dask://host", "dask://:8786", "dask://host:0",
                                   "dask://host:65536", "dask://host:port", "dask://a/b:1", "tcp://host:8786",
                                   "dask-local:0", "dask-local:65", "dask-local:-1", "dask-local:1.5",
-                                  "dask-local:", "MPI", "processes:2", "dask-local:2 x", "\x00"])
+                                  "dask-local:", "MPI", "processes:2", "dask-local:2 x", "\x00", "dask-local:\u00b2",
+                                  "dask-local:\u0662", "dask://\u00e9:80", "dask://h:80:81", "dask://::1:8786",
+                                  "dask://[:80", "x" * 5000])
 def test_bad_executor_specs_name_the_argument(spec):
     with pytest.raises(InputError, match=r"^--executor = .*must be dask://HOST:PORT"):
         executors.parse(spec)
@@ -130,6 +132,25 @@ def test_a_point_lost_more_often_than_the_retries_fails_with_its_reason():
     base, sweep = _riser(), _small_sweep()
     with pytest.raises(RunError, match=r"3 of 3 sweep points failed; .*its worker was lost \(ConnectionError"):
         run_sweep(base, sweep, kind="homogeneous", executor=LosingExecutor(lose=WORKER_RETRIES + 1), progress=False)
+
+
+def test_a_point_that_raises_by_itself_is_reported_and_not_run_again(monkeypatch):
+    """An exception of the point's own (a plugin, a bug) is not a lost worker: one submission,
+    reported with what it raised; the other points are kept."""
+    import cohfipy.sweep as sweep_module
+
+    original = sweep_module.run_reports
+
+    def flaky(chunk):
+        if chunk[0][0]["solids_fraction"] == 0.01:
+            raise ZeroDivisionError("division by zero in a plugin")
+        return original(chunk)
+
+    monkeypatch.setattr(sweep_module, "run_reports", flaky)
+    pool = LosingExecutor(lose=0)
+    with pytest.raises(RunError, match=r"1 of 3 sweep points failed; first: .*raised ZeroDivisionError"):
+        run_sweep(_riser(), _small_sweep(), kind="homogeneous", executor=pool, progress=False)
+    assert set(pool.submitted.values()) == {1}
 
 
 def test_a_point_that_fails_by_itself_is_not_run_again(monkeypatch):

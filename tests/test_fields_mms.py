@@ -248,3 +248,29 @@ def test_energy_production_is_the_dissipative_stress_work():
     np.testing.assert_allclose(heat, exact, rtol=2e-2, atol=1e-3 * exact.max())
     np.testing.assert_allclose(cool, -heat)
     assert np.all(np.abs(div) < 1e-12)
+
+
+def test_the_pressure_work_heats_where_the_solids_are_compressed():
+    """(3/2) D(rho phi theta)/Dt = -P_s div u_1 + ...: for u_1 = (-U sin(k x), 0) the flow converges
+    where cos(k x) > 0 and the balance's local source there is -P_s div u_1 > 0, by hand. (The
+    field scenes had this term with the opposite sign until 2026-12-18: a seeded 14-cell wave at
+    phi = 0.04 then grew at 35.5 s^-1 against the grid analysis' 37.4; with it 36.9.)"""
+    g = plane(32)
+    x, y = g.centers
+    k = 2 * np.pi / W
+    theta = np.full(g.n, 1e-4)
+    p_s = 0.3 * np.ones(g.n)                       # P_s [Pa]
+    kin = SimpleNamespace(mu_s=np.zeros(g.n), lambda_s=np.zeros(g.n), pressure=p_s, zeta_U=np.zeros(g.n),
+                          mu_n=np.zeros(g.n))
+    zero = np.zeros(g.n)
+    ctx = SimpleNamespace(grid=g, loc=SimpleNamespace(kinetic=kin),
+                          state=SimpleNamespace(u=[[-0.01 * np.sin(k * x), 0 * y]], theta=theta),
+                          physics=SimpleNamespace(rho_s=2500.0, theta_floor=1e-20, v_1=1e-13),
+                          src=SimpleNamespace(energy_loss=zero, energy_gain=zero),
+                          alpha=[np.full(g.n, 0.01), zero], face_coefficient=lambda c, a: 0.0 * g.face_average(c, a))
+    rate, explicit = energy.sources(ctx)
+    div_exact = -0.01 * k * np.cos(k * x)
+    heating = rate * theta + explicit
+    # central gradients: (k h)^2/6 = 0.6 % at 32 cells
+    np.testing.assert_allclose(heating, -p_s * div_exact, rtol=2e-2, atol=1e-3 * np.max(np.abs(p_s * div_exact)))
+    assert np.all(heating[np.cos(k * x) > 0.5] > 0)

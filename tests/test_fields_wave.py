@@ -5,8 +5,11 @@ The uniform steady state of the riser at phi = 0.04 is linearly unstable to long
 1-D field solver, started from that state plus its most unstable eigenmode of the box's longest
 wave at 1e-4 relative amplitude, must give the same growth rate and frequency of the mode within
 5 %, on a grid fine enough to say so, and its growth-rate error must fall as the grid is refined
-(upwind convection: first order). Measured (0.3 s): 56 cells -5.9 %, 112 cells -1.6 %, 224 cells
--0.06 % in the growth rate; the frequency is 2.2 % low on every grid.
+(upwind convection: first order). Measured (0.3 s): 56 cells 5.4 %, 112 cells 2.8 % off in the growth
+rate, since the pressure work of the granular energy has its sign (-P_s div u_1; before 2026-12-18 it
+had the opposite one, and the errors were -5.9 % and -1.6 %, a cancellation against the time error).
+At the fixed dt_max the time error does not fall with the grid, so halving the cells takes the error
+to about half, not below: 0.52 of it here.
 """
 
 import numpy as np
@@ -69,4 +72,6 @@ def test_seeded_wave_grows_and_travels_as_linear_theory_says(mode, monkeypatch):
     err_coarse = abs(coarse[0] - s0.real) / s0.real
     err_fine = abs(fine[0] - s0.real) / s0.real
     assert err_fine < 0.05 and abs(fine[1] - s0.imag) / abs(s0.imag) < 0.05
-    assert err_fine < 0.5 * err_coarse                    # first order: the error falls with the grid
+    # first order in the grid at a fixed step: the error falls to about half (0.52 measured); 0.7 leaves
+    # room for the step's own error, which does not fall with the grid
+    assert err_fine < 0.7 * err_coarse

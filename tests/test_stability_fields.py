@@ -85,7 +85,8 @@ def test_a_14_cell_wave_grows_and_travels_as_the_grid_analysis_says():
     g_cfl, _ = fitted(*seeded_run(column(0.04, 28, **fine(2.5e-4)), "1d", k, vec, lin.base), END)
     g_fine, w_fine = fitted(*seeded_run(column(0.04, 28, **fine(1e-5)), "1d", k, vec, lin.base), END)
     assert s_grid.real > 20.0
-    # measured: 2.5e-4 s steps 31.5, dt 1e-5 35.65 (4.7 %); grid analysis 37.41; continuum 42.7 s^-1
+    # measured: dt 1e-5 36.89 (1.4 %; 35.55, 5.0 %, while the field's pressure work had the wrong sign);
+    # grid analysis 37.41; continuum 42.7 s^-1
     assert abs(g_fine - s_grid.real) < 0.05 * s_grid.real, (g_fine, s_grid)
     assert abs(g_fine - s_grid.real) < 0.4 * abs(g_cfl - s_grid.real)      # the time error falls with dt
     assert abs(g_fine - s_grid.real) < 0.4 * abs(g_fine - s_cont.real)     # the grid, not the continuum

@@ -63,7 +63,9 @@ def sources(ctx: Context, *, stress_work="dissipative"):
     theta = np.maximum(ctx.state.theta, ph.theta_floor)
     density_flux = density_gradient_flux(ctx)
     pressure_work, viscous_work, div = production(ctx, stress_work=stress_work)
-    rate = (-pressure_work - 1.5 * ph.rho_s * phi * theta * kin.zeta_U * div - src.energy_loss) / theta
+    # pressure_work is -P_s div u_1 (heating where the solids are compressed); before this was
+    # written -pressure_work, which cooled them there (tests/test_fields_mms.py, the wave tests)
+    rate = (pressure_work - 1.5 * ph.rho_s * phi * theta * kin.zeta_U * div - src.energy_loss) / theta
     explicit = g.divergence(density_flux) + viscous_work + src.energy_gain
     rate = rate + np.minimum(explicit, 0.0) / theta
     return np.where(np.isfinite(rate), rate, 0.0), np.maximum(explicit, 0.0)
