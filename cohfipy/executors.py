@@ -76,9 +76,10 @@ def open_executor(spec: str):
 
     with contextlib.ExitStack() as stack:
         if kind == "dask-local":
-            # one thread a worker: the solvers are numpy-bound, and threads would share one GIL
+            # one thread a worker: the solvers are numpy-bound, and threads would share one GIL; the
+            # dashboard on a free port (None still takes 8787, and warns when another cluster has it)
             cluster = stack.enter_context(LocalCluster(n_workers=arg, threads_per_worker=1, processes=True,
-                                                       dashboard_address=None, silence_logs=logging.ERROR))
+                                                       dashboard_address=":0", silence_logs=logging.ERROR))
             address = cluster.scheduler_address
         else:
             address = arg
