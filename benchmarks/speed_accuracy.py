@@ -332,12 +332,7 @@ def main(argv=None):
     if args.redraw:   # the verdicts are judged again: they follow from the runs' numbers
         data = json.load(open(path))
         data["cases"] = {name: judge(case) for name, case in data["cases"].items()}
-        with open(path + ".tmp", "w") as f:
-            json.dump(data, f, indent=1)
-        os.replace(path + ".tmp", path)
-        draw(data, args.out)
-        write_doc(data, doc)
-        return 0
+        return _finish(data, path, args.out, doc)
     spath = os.path.join(args.out, "structured.json")
     if args.run_missing and not args.quick:
         have = json.load(open(spath))["cases"] if os.path.exists(spath) else {}
@@ -359,10 +354,15 @@ def main(argv=None):
         c = data["cases"][name]
         print(f"  finest {c['finest']}; auto {c['auto']['scene']} ({c['auto']['run']}); cheapest as accurate: "
               f"{c['cheapest_as_accurate']}; skipped {len(skipped)}", flush=True)
+    return _finish(data, path, args.out, doc)
+
+
+def _finish(data, path, out_dir, doc):
+    """The JSON (written whole, then moved into place), the figures and the tables, from ``data``."""
     with open(path + ".tmp", "w") as f:
         json.dump(data, f, indent=1)
     os.replace(path + ".tmp", path)
-    draw(data, args.out)
+    draw(data, out_dir)
     write_doc(data, doc)
     return 0
 
