@@ -71,7 +71,7 @@ def _cases():
     for phi in (0.01, 0.04):
         cases[f"3d_phi{phi}"] = ("3d", [f"solids_fraction={phi}"])
     # chaotic planes whose 1-2 s halves did not agree, averaged over 1-4 s instead
-    for base in ("2d_phi0.01_va0.59", "2d_phi0.04_va0.34"):
+    for base in ("1d_phi0.04", "2d_phi0.01_va0.59", "2d_phi0.04_va0.34"):
         cases[f"{base}_4s"] = (*cases[base], 4.0)
     return cases
 
@@ -83,10 +83,25 @@ def window_start(end_time):
 
 CASES = _cases()
 
-#: every run in structured.json predates the pressure-work sign fix of the fields' granular energy
-PRE_FIX = ("**Made before the sign fix:** these runs predate the correction (2026-12-18) of the pressure work "
-           "in the field scenes' granular energy, −P_s ∇·u₁, which the fields had with the opposite sign; they "
-           "are to be run again.")
+#: runs recorded without the code's commit predate the pressure-work sign fix (e37e065) of the
+#: fields' granular energy; every run since records the commit it ran
+PRE_FIX = ("**†  made before the sign fix:** rows marked † predate the correction (2026-12-18, e37e065) of the "
+           "pressure work in the field scenes' granular energy, −P_s ∇·u₁, which the fields had with the "
+           "opposite sign; their numbers are kept for the record and are not results.")
+
+
+def pre_fix(case) -> bool:
+    """Whether a recorded run predates the sign fix (runs since record their commit)."""
+    return "commit" not in case
+
+
+def _commit():
+    try:
+        out = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
 
 
 def run_case(name, end_time, keep=None):
@@ -114,8 +129,8 @@ def run_case(name, end_time, keep=None):
         proc = subprocess.CompletedProcess(child.args, child.returncode, "", stderr)
         wall = time.perf_counter() - start
         if not os.path.exists(info) or json.load(open(info))["code"] != 0:
-            return dict(kind=kind, sets=sets, end_time=end_time, failed=proc.stderr.strip().splitlines()[-1:],
-                        wall_time=wall)
+            return dict(kind=kind, sets=sets, end_time=end_time, commit=_commit(),
+                        failed=proc.stderr.strip().splitlines()[-1:], wall_time=wall)
         meta, res = json.load(open(info)), json.load(open(result))
         return summarise(name, kind, sets, end_time, res, wall, meta["maxrss_kb"] / 1024.0, frames)
 
@@ -134,7 +149,8 @@ def summarise(name, kind, sets, end_time, res, wall, peak_mb, frames):
                         halves=[float(np.mean(x[h])) for h in halves])
     dt = np.diff(t)
     snapshot = _snapshot(frames, res["cells"])
-    return dict(kind=kind, sets=sets, end_time=end_time, window_start=start, cells=res["cells"], steps=res["steps"],
+    return dict(kind=kind, sets=sets, end_time=end_time, commit=_commit(), window_start=start, cells=res["cells"],
+                steps=res["steps"],
                 wall_time=wall, solver_time=res["wall_time"], peak_memory_mb=peak_mb, stats=stats,
                 time_step=res["time_step"],
                 series=dict(time=t[::10].tolist(), dt=np.r_[dt, dt[-1:]][::10].tolist(),
@@ -223,14 +239,14 @@ def table(results) -> str:
     for name, r in results.items():
         if "stats" not in r:
             why = " ".join(r["failed"]).split("; kept:")[0]   # the run's own line, without its temporary paths
-            rows.append(f"| {name} | | {r['end_time']:g} | failed: {why} | | | | | | | | | | "
-                        f"{r['wall_time']:.0f} s | |")
+            rows.append(f"| {name}{' †' if pre_fix(r) else ''} | | {r['end_time']:g} | failed: {why} "
+                        f"| | | | | | | | | | {r['wall_time']:.0f} s | |")
             continue
         st = r["stats"]
         cell = lambda q, f: f"{st[q]['mean']:{f}} ± {st[q]['std']:.2g}"   # noqa: E731
         agree = all(abs(st[q]["halves"][0] - st[q]["halves"][1]) <= max(st[q]["std"], 1e-3 * abs(st[q]["mean"]))
                     for q in ("agglomerate_fraction", "entrainment_rate", "theta"))
-        rows.append(f"| {name} | {'×'.join(map(str, r['cells']))} | {r['end_time']:g} "
+        rows.append(f"| {name}{' †' if pre_fix(r) else ''} | {'×'.join(map(str, r['cells']))} | {r['end_time']:g} "
                     f"| {cell('agglomerate_fraction', '.4f')} "
                     f"| {cell('entrainment_rate', '.3g')} | {cell('theta', '.3g')} | {cell('slip_singlet', '.4f')} "
                     f"| {cell('slip_doublet', '.4f')} | {st['phi_max']['mean']:.3f} | {st['phi_std']['mean']:.3g} "
@@ -252,7 +268,7 @@ def write_doc(results, path):
             "the means of its two halves differ by less",
             "than the std (or 0.1 % of the mean, for a state that does not fluctuate) for f_agg, J_s and θ. "
             "Wall time and peak memory are the process's.", "",
-            PRE_FIX, "",
+            *([PRE_FIX, ""] if any(map(pre_fix, results.values())) else []),
             table(results), ""]
     for name, label in (("structured_histories.png", "histories"), ("structured_dt.png", "time steps"),
                         ("structured_snapshots.png", "snapshots")):
