@@ -341,4 +341,11 @@ def _notes(scene, phys, values, summary) -> list:
     if scene.solids_fraction in phys.drag_jumps:   # the closure declares where it jumps
         notes.append(f"phi = {scene.solids_fraction:g} is a branch point of the drag closure "
                      f"{scene.closures['drag']} (Koch-Hill-Benyahia's jumps by 10 % there); the dilute branch is used")
+    chosen = [f"options.{k} = {v}" for k, v in (("granular_energy", scene.options.granular_energy),
+                                                 ("population", scene.options.population))
+              if v in ("algebraic", "equilibrium")]
+    if chosen:
+        notes.append(f"{' and '.join(chosen)}: a field-scene reduction; a uniform box transports nothing, so its "
+                     "steady state is the local equilibrium already, and this scene integrates the full balances "
+                     "to it (from the cold start the reduced forms would not leave it: docs/reduced.md)")
     return notes

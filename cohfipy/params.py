@@ -249,6 +249,8 @@ class Box:
 GAS_VELOCITY_KIND = ("interstitial", "superficial")   # interpreted by report.lab_frame_shift
 TRANSFER_HEATING = ("none", "mixing")                 # interpreted by physics.Physics.sources
 STRESS_WORK = ("dissipative", "seed-literal")         # interpreted by fields.energy
+GRANULAR_ENERGY = ("transport", "algebraic")          # interpreted by fields.coupling (docs/reduced.md)
+POPULATION = ("transport", "equilibrium")             # interpreted by fields.coupling (docs/reduced.md)
 
 
 @dataclass(frozen=True)
@@ -268,6 +270,12 @@ class Options:
     #: the stress work in the granular energy: 'dissipative', -(P_s I - tau_s):grad u_1 (viscous work
     #: heats), or 'seed-literal', -(P_s I + tau_s):grad u_1 (shear would cool; docs/model.md §3.3)
     stress_work: str = "dissipative"
+    #: the field scenes' granular energy: 'transport', the full balance, or 'algebraic', its local
+    #: equilibrium (production = dissipation in each cell, MFIX's algebraic form; docs/reduced.md)
+    granular_energy: str = "transport"
+    #: the field scenes' population: 'transport', both balances, or 'equilibrium', R_agg = R_brk in
+    #: each cell with the total n_1 + 2 n_2 transported (fast reactions; docs/reduced.md)
+    population: str = "transport"
     steady_tolerance: float = 1e-3           #: max relative change over the last quarter for 'steady'
     #: fraction of the run, at its end, over which an unsteady run's means and deviations are taken
     averaging_window: float = 0.5
@@ -280,7 +288,8 @@ class Options:
             raise InputError("options.energy_exchange", self.energy_exchange, "must be an exchange closure name")
         for name, allowed in (("collision_rates", COLLISION_RATES), ("gas_velocity_kind", GAS_VELOCITY_KIND),
                               ("chi_derivative", CHI_DERIVATIVE), ("transfer_heating", TRANSFER_HEATING),
-                              ("stress_work", STRESS_WORK)):
+                              ("stress_work", STRESS_WORK),
+                              ("granular_energy", GRANULAR_ENERGY), ("population", POPULATION)):
             if getattr(self, name) not in allowed:
                 raise InputError(f"options.{name}", getattr(self, name), f"must be one of {', '.join(allowed)}")
         _check(self, "options.", "steady_tolerance", 0.0, 1.0, low_open=True, high_open=True)

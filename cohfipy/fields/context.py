@@ -48,6 +48,9 @@ class Context:
     #: numerics.face_coefficients: "harmonic" or "arithmetic" face values of the solids' kinetic
     #: transport coefficients (kappa_theta, mu_n, mu_s)
     coefficients: str = "harmonic"
+    #: the total solid fraction the closures saw (snapped) and the drag law's (branch_phi) [-]
+    phi: np.ndarray = None
+    drag_phi: np.ndarray = None
 
     @property
     def drag(self):
@@ -98,18 +101,27 @@ def build(physics: Physics, state: FieldState, old: FieldState, dt: float, G: fl
     alpha_old = old.fractions(g)
     theta = np.maximum(state.theta, physics.theta_floor)
     phi = snapped(alpha[0] + alpha[1], phi_mean)
+    drag_phi = branch_phi(physics, phi, alpha_old, phi_mean)
     src = physics.sources(state.n_1, state.n_2, state.u[0], state.u[1], state.u[2], theta, G,
-                          phi=phi, transport=True, drag_phi=branch_phi(physics, phi, alpha_old, phi_mean))
+                          phi=phi, transport=True, drag_phi=drag_phi)
     k_agg, k_brk = physics.rate_constants(src.local, state.n_1, theta)
     floor = PHI_FLOOR * float(np.mean(alpha[0] + alpha[1]))
     ctx = Context(state.grid, physics, state, old, dt, G, src, alpha, alpha_old, k_agg, k_brk, floor, scheme,
-                  coefficients=coefficients)
+                  coefficients=coefficients, phi=phi, drag_phi=drag_phi)
     below = (alpha[0] < residual_fraction, alpha[1] < residual_fraction)
     if vanishing == "drag" and physics.has_gas and (below[0].any() or below[1].any()):
         ctx.beta = residual_drag(physics, state, alpha, phi, src.local, residual_fraction, below)
     elif vanishing == "neighbour":
         ctx.vanishing = below
     return ctx
+
+
+def sources_at(ctx: Context, theta) -> Sources:
+    """The closures and local sources of the current iterate with the granular temperature
+    ``theta`` [m^2 s^-2] instead of its own (the algebraic granular energy's Newton slope)."""
+    st = ctx.state
+    return ctx.physics.sources(st.n_1, st.n_2, st.u[0], st.u[1], st.u[2], theta, ctx.G, phi=ctx.phi,
+                               transport=True, drag_phi=ctx.drag_phi)
 
 
 def snapped(phi, phi_mean):
@@ -150,4 +162,4 @@ def residual_drag(physics: Physics, state: FieldState, alpha, phi, loc, residual
     return tuple(np.where(below[i], beta[i], (loc.beta_1, loc.beta_2)[i]) for i in range(2))
 
 
-__all__ = ["Context", "build", "residual_drag", "PHI_FLOOR"]
+__all__ = ["Context", "build", "sources_at", "residual_drag", "PHI_FLOOR"]

@@ -63,6 +63,10 @@ class StepStats:
     limit: str = ""                                 # what set the next time step (LIMITS)
     stalled_at: float = 0.0                         # > 0: accepted stalled at this worst residual
     flux_change: list = None                        # the last sweep's change of the solids' face fluxes
+    #: options.granular_energy = "algebraic": the terms it drops over the box's dissipation (energy.equilibrium)
+    dropped: float = math.nan
+    #: options.population = "equilibrium": the doublets' transport over their formation (population.equilibrium)
+    dropped_population: float = math.nan
 
 
 class NotConverged(Exception):
@@ -105,7 +109,10 @@ class Stepper:
         flux = it.flux
         if self.fipy is not None:
             return self._sweep_fipy(ctx, it, stats)
-        n_1, n_2, clip_n, _ = population.solve(ctx, flux, self.solvers["population"])
+        if self.options.population == "equilibrium":
+            n_1, n_2, clip_n, stats.dropped_population = population.equilibrium(ctx, flux, self.solvers["population"])
+        else:
+            n_1, n_2, clip_n, _ = population.solve(ctx, flux, self.solvers["population"])
         change_n = _change(n_1 + 2 * n_2, it.n_1 + 2 * it.n_2) + _change(n_2, it.n_2, scale=np.max(n_1 + 2 * n_2))
         it.n_1, it.n_2 = n_1, n_2
         ctx.alpha = it.fractions(self.physics.v_1)
@@ -126,8 +133,7 @@ class Stepper:
         change_u = velocity_change(u, it.u, ctx.alpha, num.residual_fraction)
         face, stats.flux_change = relax_flips(face, it.flux, stats.flux_change, num.flip_relaxation)
         it.u, it.flux, it.p = u, face, p
-        theta, clip_t, res_e, _ = energy.solve(ctx, face, self.solvers["energy"],
-                                               stress_work=self.options.stress_work, tolerance=linear)
+        theta, clip_t, res_e = self._energy(ctx, face, stats, linear)
         change_t = _change(theta, it.theta)
         it.theta = theta
         residuals = dict(momentum=res_m, continuity=res_cont, energy=res_e, population_change=change_n,
@@ -138,6 +144,17 @@ class Stepper:
         stats.clipped["theta"] = stats.clipped.get("theta", 0) + clip_t
         self._check_finite(it, ctx, stats.sweeps + 1)
         return max(residuals.values())
+
+    def _energy(self, ctx, face, stats: StepStats, linear: float) -> tuple:
+        """(new theta, cells clipped, residual) of the granular energy, transported or algebraic
+        (options.granular_energy; the algebraic form records its dropped share in ``stats``)."""
+        work = self.options.stress_work
+        if self.options.granular_energy == "algebraic":
+            theta, clipped, residual, stats.dropped = energy.equilibrium(ctx, face, stress_work=work)
+            return theta, clipped, residual
+        theta, clipped, residual, _ = energy.solve(ctx, face, self.solvers["energy"], stress_work=work,
+                                                   tolerance=linear)
+        return theta, clipped, residual
 
     def _check_finite(self, it: FieldState, ctx, sweep: int):
         """NotConverged naming the first non-finite unknown: the variable (and phase), the cell and
@@ -163,6 +180,8 @@ class Stepper:
 
         g, dec, flux = self.grid, self.fipy, it.flux
         n_1, n_2 = fipy_terms.solve_population(dec, ctx, flux, self.fipy_solver)
+        if self.options.population == "equilibrium":
+            n_1, n_2, stats.dropped_population = population.split(ctx, flux, np.maximum(n_1, 0.0), np.maximum(n_2, 0.0))
         change_n = _change(n_1 + 2 * n_2, it.n_1 + 2 * it.n_2) + _change(n_2, it.n_2, scale=np.max(n_1 + 2 * n_2))
         it.n_1, it.n_2 = np.maximum(n_1, 0.0), np.maximum(n_2, 0.0)
         ctx.alpha = it.fractions(self.physics.v_1)
@@ -184,7 +203,11 @@ class Stepper:
         face, stats.flux_change = relax_flips(face, it.flux, stats.flux_change, self.numerics.flip_relaxation)
         p = it.p + self.numerics.pressure_relaxation * p_corr
         it.u, it.flux, it.p = u, face, p - np.mean(p)
-        theta = fipy_terms.solve_energy(dec, ctx, face, stress_work=self.options.stress_work, solver=self.fipy_solver)
+        if self.options.granular_energy == "algebraic":   # an algebraic equation: no FiPy term to declare
+            theta, _, _, stats.dropped = energy.equilibrium(ctx, face, stress_work=self.options.stress_work)
+        else:
+            theta = fipy_terms.solve_energy(dec, ctx, face, stress_work=self.options.stress_work,
+                                            solver=self.fipy_solver)
         change_t = _change(theta, it.theta)
         it.theta = np.maximum(theta, self.physics.theta_floor)
         # FiPy solves each equation to its solver's tolerance and reports no residual of its own:

@@ -16,6 +16,12 @@ FiPy terms (fipy_terms.energy): TransientTerm(1.5 rho_s phi) + UpwindConvectionT
 proportional to theta are implicit (FiPy's rule: only what reinforces the diagonal), every
 source explicit, convection upwind: theta stays positive; a value below the floor that the
 solver leaves is raised to numerics.theta_floor and counted.
+
+options.granular_energy = "algebraic" replaces the balance by its local equilibrium (MFIX's
+algebraic granular energy; docs/reduced.md): every local term (production, the dilatation
+term, K21 heating, dissipation, J_gas) balances in each cell, and the transient, convection,
+conduction and the density-gradient flux are dropped. :func:`equilibrium` takes one Newton step
+in ln theta per sweep, so theta converges with the coupling loop, and measures what was dropped.
 """
 from __future__ import annotations
 
@@ -28,9 +34,11 @@ from .solvers import sweep_atol
 from .terms import Equation
 
 
-def production(ctx: Context, *, stress_work="dissipative"):
-    """(-P_s div u_1, tau_s : grad u_1) at the cells [W m^-3], central gradients."""
-    g, kin = ctx.grid, ctx.loc.kinetic
+def production(ctx: Context, *, stress_work="dissipative", kin=None):
+    """(-P_s div u_1, tau_s : grad u_1, div u_1) at the cells [W m^-3, W m^-3, s^-1], central
+    gradients; ``kin``: the kinetic closure's result to use (default: the context's)."""
+    g = ctx.grid
+    kin = ctx.loc.kinetic if kin is None else kin
     u = ctx.state.u[0]
     grad = [[g.cell_gradient(u[c], a) for a in range(g.dim)] for c in range(g.dim)]   # grad[c][a] = du_c/dx_a
     div = sum(grad[a][a] for a in range(g.dim))
@@ -110,4 +118,57 @@ def solve(ctx: Context, flux, solver, *, stress_work="dissipative", tolerance=0.
     return np.maximum(theta, floor), clipped, residual, info
 
 
-__all__ = ["declare", "assemble", "solve", "production", "sources", "density_gradient_flux"]
+#: the algebraic form's Newton step in ln theta: its finite-difference increment, the largest
+#: change per sweep (a factor of 10), and the slope used where the measured one is not a
+#: decreasing balance (dissipation ~ theta^(3/2) against heating ~ theta^(1/2): d ln(H/C)/d ln theta = -1)
+NEWTON_DELTA = 0.05
+NEWTON_MAX_STEP = np.log(10.0)
+NEWTON_SLOPE = -1.0
+#: the algebraic form is flagged where the terms it drops exceed this share of the box's dissipation
+DROPPED_LIMIT = 0.1
+
+
+def local_balance(ctx: Context, src, theta, *, stress_work="dissipative"):
+    """(heating, cooling) [W m^-3] of the local terms at ``theta`` [m^2 s^-2], whose sources
+    ``src`` are the context's (at its own theta) or :func:`context.sources_at` another: the stress
+    work, the dilatation term and the closures' gain and loss; work that removes energy cools."""
+    ph = ctx.physics
+    pressure_work, viscous_work, div = production(ctx, stress_work=stress_work, kin=src.local.kinetic)
+    phi = ctx.alpha[0] + ctx.alpha[1]
+    work = pressure_work + viscous_work - 1.5 * ph.rho_s * phi * theta * src.local.kinetic.zeta_U * div
+    return src.energy_gain + np.maximum(work, 0.0), src.energy_loss + np.maximum(-work, 0.0)
+
+
+def equilibrium(ctx: Context, flux, *, stress_work="dissipative"):
+    """The algebraic granular energy: (new theta [m^2 s^-2], cells clipped to the floor, the
+    relative local imbalance of the current iterate, the dropped share). One Newton step per
+    cell on ln(heating / cooling) = 0 in ln theta, its slope by a finite difference (so every
+    closure and plugin enters with its own theta dependence). The dropped share is what the full
+    balance's transient, convection, conduction and density-gradient flux amount to at the new
+    theta, as a fraction of the box's dissipation: sum |residual of the full balance| / sum(V x
+    cooling). Where it is small the local equilibrium is what the full balance would give
+    (theta differs by about that fraction: docs/reduced.md)."""
+    from .context import sources_at
+
+    floor = ctx.physics.theta_floor
+    theta = np.maximum(ctx.state.theta, floor)
+    tiny = np.finfo(float).tiny
+    heat, cool = local_balance(ctx, ctx.src, theta, stress_work=stress_work)
+    f = np.log(heat + tiny) - np.log(cool + tiny)
+    shifted = theta * np.exp(NEWTON_DELTA)
+    heat_d, cool_d = local_balance(ctx, sources_at(ctx, shifted), shifted, stress_work=stress_work)
+    slope = (np.log(heat_d + tiny) - np.log(cool_d + tiny) - f) / NEWTON_DELTA
+    slope = np.where(np.isfinite(slope) & (slope < -0.1), slope, NEWTON_SLOPE)
+    step = np.clip(-f / slope, -NEWTON_MAX_STEP, NEWTON_MAX_STEP)
+    new = theta * np.exp(np.where(np.isfinite(step), step, 0.0))
+    clipped = int(np.sum(new < floor))
+    new = np.maximum(new, floor)
+    residual = float(np.linalg.norm(heat - cool) / (np.linalg.norm(cool) or 1.0))
+    full = assemble(ctx, flux, stress_work=stress_work)
+    volume = ctx.grid.volume
+    dropped = float(np.sum(np.abs(full.residual(new))) / (np.sum(volume * cool) or 1.0))
+    return new, clipped, residual, dropped
+
+
+__all__ = ["declare", "assemble", "solve", "production", "sources", "density_gradient_flux", "local_balance",
+           "equilibrium"]

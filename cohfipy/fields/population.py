@@ -13,6 +13,11 @@ exact: n_1 = q - 2 n_2 with q = n_1 + 2 n_2 updated explicitly from the face flu
 (the reactions cancel in q), which telescope to zero over the box: the total particle volume is
 conserved to round-off whatever the solver's tolerance. Values below zero that the solver leaves
 (of the order of its tolerance) are clipped to zero and counted.
+
+options.population = "equilibrium" takes aggregation and breakage as instantaneous against
+transport (docs/reduced.md): :func:`equilibrium` splits each cell's total q = n_1 + 2 n_2, as the
+balance above transports it, at R_agg = R_brk, i.e. k_agg n_1 = k_brk n_2, and measures the
+doublets' transport that this leaves out against their formation rate.
 """
 from __future__ import annotations
 
@@ -61,4 +66,43 @@ def solve(ctx: Context, flux, solver):
     return np.maximum(n_1, 0.0), np.maximum(n_2, 0.0), clipped, info
 
 
-__all__ = ["declare", "assemble", "solve"]
+#: the population at local equilibrium is flagged where the doublets' transport exceeds this share
+#: of their formation rate (as the algebraic granular energy's energy.DROPPED_LIMIT)
+DROPPED_LIMIT = 0.1
+
+
+def equilibrium(ctx: Context, flux, solver):
+    """(n_1, n_2, cells clipped, dropped share) with the reactions at equilibrium: :func:`solve`'s
+    answer (each species convected by its own phase, the total conserved to round-off) put
+    through :func:`split`."""
+    n_1, n_2, clipped, _ = solve(ctx, flux, solver)
+    n_1, n_2, dropped = split(ctx, flux, n_1, n_2)
+    return n_1, n_2, clipped, dropped
+
+
+def split(ctx: Context, flux, n_1, n_2):
+    """(n_1, n_2, dropped share): the total q = n_1 + 2 n_2 split in each cell so that
+    k_agg n_1 = k_brk n_2 (k_agg, k_brk from the current iterate: both are proportional to n_1, so
+    the split does not depend on it); a cell where nothing collides keeps the given split. The
+    dropped share is what the full doublet balance's transient and convection amount to at the
+    split, over the box's aggregation rate: sum |V (dn_2/dt + div(n_2 U_2) - R_agg + R_brk)| /
+    sum(V R_agg)."""
+    q = n_1 + 2.0 * n_2
+    rates = ctx.k_brk + 2.0 * ctx.k_agg
+    doublet_share = np.where(rates > 0.0, ctx.k_agg / np.where(rates > 0.0, rates, 1.0),
+                             n_2 / np.where(q > 0.0, q, 1.0))
+    n_2 = doublet_share * q
+    n_1 = np.maximum(q - 2.0 * n_2, 0.0)
+    g = ctx.grid
+    outflow = np.zeros(g.n)
+    for a in range(g.dim):
+        f = g.face_value(n_2, flux[1][a], a, ctx.scheme) * flux[1][a] * g.area(a)
+        outflow += f - f[g.minus[a]]
+    transport = g.volume * (n_2 - ctx.old.n_2) / ctx.dt + outflow
+    reaction = g.volume * (ctx.k_agg * n_1 - ctx.k_brk * n_2)
+    formed = float(np.sum(g.volume * ctx.k_agg * n_1))
+    dropped = float(np.sum(np.abs(transport - reaction)) / formed) if formed > 0.0 else 0.0
+    return n_1, n_2, dropped
+
+
+__all__ = ["declare", "assemble", "solve", "equilibrium", "split"]

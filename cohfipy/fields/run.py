@@ -20,6 +20,7 @@ from .. import report as reporting
 from ..errors import InputError, RunError
 from ..physics import Physics
 from .checks import check
+from . import energy, population
 from .coupling import Stepper
 from .grid import Grid
 from .state import FieldState
@@ -92,6 +93,8 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
     G = physics.mean_pressure_gradient(phi_mean)
     num = scene.numerics
     stepper = Stepper(physics, grid, num, scene.options, G, phi_mean)
+    algebraic = scene.options.granular_energy == "algebraic"
+    equilibrium = scene.options.population == "equilibrium"
     writer = None
     state, series = _start(scene, grid, physics, restart, initial)
     frame_times = np.linspace(0.0, scene.end_time, num.frames + 1)
@@ -103,6 +106,10 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
         row = box_averages(st, physics, scene)
         row.update(time=st.t, dt=st.dt, sweeps=stats.sweeps if stats else 0,
                    **{f"residual_{k}": (stats.residuals[k] if stats else math.nan) for k in RESIDUALS})
+        if algebraic:
+            row["energy_dropped_share"] = stats.dropped if stats else math.nan
+        if equilibrium:
+            row["population_dropped_share"] = stats.dropped_population if stats else math.nan
         for key, value in row.items():
             series.setdefault(key, []).append(value)
 
@@ -186,6 +193,16 @@ def run(scene, kind: str, *, out=None, restart=None, progress=False, on_step=Non
     return _result(scene, kind, grid, physics, stepper, state, series, totals, steps, time.perf_counter() - start)
 
 
+#: a reduced model (options.granular_energy = "algebraic", options.population = "equilibrium")
+#: starts from the homogeneous state at this time [s] or later
+WARM_START_TIME = 2.0
+
+
+def reduced(scene) -> bool:
+    """Whether the scene runs a reduced model (docs/reduced.md)."""
+    return scene.options.granular_energy == "algebraic" or scene.options.population == "equilibrium"
+
+
 def _start(scene, grid, physics, restart, initial) -> tuple:
     """(state, series so far) a run starts from: a checkpoint's (``restart``, validated whole),
     the caller's ``initial`` state, or the paper's uniform start (seeded by scene.perturbation)."""
@@ -201,6 +218,21 @@ def _start(scene, grid, physics, restart, initial) -> tuple:
         return state, series
     if initial is not None:
         return initial, {}
+    if reduced(scene):
+        # the reduced models have no cold start: nothing heats the paper's all-singlet start (K21
+        # heating needs doublets, which need theta to form), so there the local equilibrium of the
+        # granular energy is theta = 0 and stays so; and cold singlets cannot break up, so there
+        # the population's equilibrium is all doublets. Start from the homogeneous steady state
+        # instead, seeded alike (docs/reduced.md)
+        from ..stability.linear import base_state
+
+        # the homogeneous run goes on to the paper's 2 s at least (a short field run's own end_time
+        # would hand it a state still on its way there)
+        full = dataclasses.replace(scene, end_time=max(scene.end_time, WARM_START_TIME),
+                                   options=dataclasses.replace(scene.options, granular_energy="transport",
+                                                               population="transport"))
+        return FieldState.steady(grid, base_state(full), dt=scene.numerics.dt_initial,
+                                 perturbation=scene.perturbation), {}
     return FieldState.uniform(grid, n_1=scene.solids_fraction / physics.v_1, theta=scene.theta0,
                               dt=scene.numerics.dt_initial, perturbation=scene.perturbation), {}
 
@@ -223,7 +255,7 @@ def _result(scene, kind, grid, physics, stepper, state, series, totals, steps, w
                steady_window=summary["steady_window"], average_window=summary["average_window"],
                mean={k: summary["mean"][k] for k in REPORT_KEYS if k in summary["mean"]},
                std={k: summary["std"][k] for k in REPORT_KEYS if k in summary["std"]},
-               notes=_notes(summary, last, totals))
+               notes=_notes(summary, last, totals) + _dropped_notes(t, series, summary))
     rep["time_step"] = steps.summary()
     if physics.cohesion.hamaker is not None:
         rep["hamaker"] = physics.cohesion.hamaker
@@ -332,6 +364,40 @@ def _notes(summary, last, totals) -> list:
     if totals.get("lu_fallbacks"):
         notes.append(f"{totals['lu_fallbacks']} linear solves did not converge in their Krylov method and were "
                      "answered by a sparse LU (stats.solvers says which)")
+    return notes
+
+
+#: each reduced model's dropped-share series: (what it is, its limit, what it drops, against what,
+#: the setting that runs the full model)
+REDUCED = {
+    "energy_dropped_share": ("algebraic granular energy", energy.DROPPED_LIMIT, "transient, convection, conduction",
+                             "the dissipation", "options.granular_energy=transport"),
+    "population_dropped_share": ("population at equilibrium", population.DROPPED_LIMIT,
+                                 "the doublets' transient and convection", "their formation rate",
+                                 "options.population=transport"),
+}
+
+
+def _dropped_notes(t, series, summary) -> list:
+    """Each reduced model's flag: where the terms it drops reach its limit (energy.DROPPED_LIMIT,
+    population.DROPPED_LIMIT) over the averaging window (steady or not: the first steps carry the
+    start's own departure from the grid's equilibrium), the reduced model is not what the full
+    balance would give there."""
+    notes = []
+    for key, (model, limit, drops, against, full) in REDUCED.items():
+        if key not in series:
+            continue
+        share = np.asarray(series[key], dtype=float)
+        window = share[(t >= summary["average_window"][0]) & np.isfinite(share)]
+        if not window.size:
+            continue
+        mean, worst = float(np.mean(window)), float(np.max(window))
+        if mean <= limit:
+            notes.append(f"{model}: the terms it drops are {mean:.2g} of {against} on average (at most "
+                         f"{worst:.2g}); within its limit {limit:g}")
+        else:
+            notes.append(f"{model} does not hold here: the terms it drops ({drops}) are {mean:.2g} of {against} "
+                         f"on average (at most {worst:.2g}), above its limit {limit:g}; run {full}")
     return notes
 
 
