@@ -33,6 +33,8 @@ from _common import WRAPPER, machine, parse, parser, run_main  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 NON_COHESIVE = ["closures.cohesion=non_cohesive", "options.mfix_gas_terms=true"]
+#: the reduced models' case-name tags and settings
+REDUCED = {"algebraic": "options.granular_energy=algebraic", "equilibrium": "options.population=equilibrium"}
 QUANTITIES = ("agglomerate_fraction", "entrainment_rate", "theta", "slip_singlet", "slip_doublet", "phi_max",
               "phi_std")
 
@@ -52,6 +54,11 @@ def _cases():
         cases[f"1d_phi{phi}_224cells"] = ("1d", [f"solids_fraction={phi}", "box.cells=1,224,1"])
         cases[f"1d_phi{phi}_dtmax1.25e-4"] = ("1d", [f"solids_fraction={phi}", "numerics.dt_max=1.25e-4"])
         cases[f"2d_phi{phi}_13x56"] = ("2d", [f"solids_fraction={phi}", "box.cells=13,56,1"])
+    # the reduced models (docs/reduced.md) on the chart's column and coarse plane
+    for phi in (0.00225, 0.01, 0.04):
+        for tag, setting in REDUCED.items():
+            cases[f"1d_phi{phi}_{tag}"] = ("1d", [f"solids_fraction={phi}", setting])
+            cases[f"2d_phi{phi}_13x56_{tag}"] = ("2d", [f"solids_fraction={phi}", "box.cells=13,56,1", setting])
     cases["1d_phi0.04_dtmax6.25e-5"] = ("1d", ["solids_fraction=0.04", "numerics.dt_max=6.25e-5"])
     for tol in ("1e-5", "1e-6"):
         cases[f"1d_phi0.04_sweeptol{tol}"] = ("1d", ["solids_fraction=0.04", f"numerics.sweep_tolerance={tol}"])
