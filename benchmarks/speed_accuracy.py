@@ -57,16 +57,23 @@ BATCHES = 4
 #: quantile) would call two windows of one plane's chaotic flow different one time in five
 COVERAGE = 3.1824463052837078
 WINDOW_START = 1.0   # [s], as benchmarks/structured.py for its 2-s runs
+#: the reduced models' labels (structured.REDUCED's tags)
+REDUCED_LABELS = {"algebraic": "algebraic θ", "equilibrium": "population at eq."}
 
 
 def field_runs(phi):
-    """(structured.py case name, scene, label) of the field runs of one case, cheapest grid first."""
+    """(structured case, scene, label, model) of the case's field runs; model "full" or a reduced
+    model's tag (structured.REDUCED, docs/reduced.md)."""
     runs = [(f"1d_phi{phi}_56cells", "1d", "1-D 56"), (f"1d_phi{phi}", "1d", "1-D 112"),
             (f"1d_phi{phi}_dtmax1.25e-4", "1d", "1-D 112, dt/2"), (f"1d_phi{phi}_224cells", "1d", "1-D 224"),
             (f"2d_phi{phi}_13x56", "2d", "2-D 13×56"), (f"2d_phi{phi}_va0.34", "2d", "2-D 25×112"),
             (f"2d_phi{phi}_va0.34_4s", "2d", "2-D 25×112, 4 s"), (f"3d_phi{phi}", "3d", "3-D 25×112×25")]
     if phi == 0.04:
         runs.insert(3, ("1d_phi0.04_dtmax6.25e-5", "1d", "1-D 112, dt/4"))
+    runs = [(*r, "full") for r in runs]
+    for tag, what in REDUCED_LABELS.items():
+        runs += [(f"1d_phi{phi}_{tag}", "1d", f"1-D 112, {what}", tag),
+                 (f"2d_phi{phi}_13x56_{tag}", "2d", f"2-D 13×56, {what}", tag)]
     return [r for r in runs if r[0] in structured.CASES]   # the 3-D box and 4-s planes only where it has them
 
 
@@ -116,22 +123,28 @@ def homogeneous_runs(phi):
     return rows
 
 
-def structured_rows(phi, structured):
+def structured_rows(phi, recorded):
+    """The case's field runs from structured.json's ``recorded`` cases, and those it lacks."""
     rows, skipped = [], []
-    for name, scene, label in field_runs(phi):
-        r = structured.get(name)
+    for name, scene, label, model in field_runs(phi):
+        r = recorded.get(name)
         if r is None or "stats" not in r:
             why = "failed" if r is not None else "not run yet (python benchmarks/speed_accuracy.py --run-missing)"
             skipped.append(dict(name=name, label=label, why=why))
             continue
         s = r["series"]
         start = min(WINDOW_START, 0.5 * r["end_time"])
-        row = dict(scene=scene, label=label, name=name, cells=int(np.prod(r["cells"])), wall_time=r["wall_time"],
+        made_before = structured.pre_fix(r)
+        row = dict(scene=scene, label=label + (" †" if made_before else ""), name=name, model=model,
+                   pre_fix=made_before, cells=int(np.prod(r["cells"])), wall_time=r["wall_time"],
                    peak_memory_mb=r["peak_memory_mb"], end_time=r["end_time"], steps=r["steps"],
                    default=name in (f"1d_phi{phi}", f"2d_phi{phi}_va0.34", f"3d_phi{phi}"))
         for q in QUANTITIES:
             m, se = window_stats(s["time"], s[q], start)
             row[q] = dict(mean=m, se=se)
+        flags = [n for n in r.get("notes", []) if "does not hold here" in n]
+        if flags:
+            row["flagged"] = flags
         if r["end_time"] < 2.0:
             row["not_compared"] = (f"{r['end_time']:g} s only: its {start:g}-{r['end_time']:g} s mean is a "
                                    "transient's, not the 1-2 s state (benchmarks/structured.py projects the 2-s cost)")
@@ -174,7 +187,9 @@ def auto_pick(phi):
 def judge(case):
     """Errors against the case's finest compared run, and which runs are as accurate."""
     compared = [r for r in case["runs"] if "failed" not in r and "not_compared" not in r]
-    finest = max(compared, key=lambda r: (r["cells"], r["end_time"], -r["wall_time"]))
+    # the reference is the full model's finest run (a reduced model is what is being judged)
+    finest = max((r for r in compared if r.get("model", "full") == "full"),
+                 key=lambda r: (r["cells"], r["end_time"], -r["wall_time"]))
     case["finest"] = finest["label"]
     for r in compared:
         r["error"], r["as_accurate"] = {}, {}
@@ -200,6 +215,7 @@ def judge(case):
 
 
 MARKERS = {"homogeneous": "o", "1d": "s", "2d": "^", "3d": "D"}
+MODEL_MARKERS = {"algebraic": "P", "equilibrium": "X"}   # a reduced model's marker, in its scene's colour
 COLOURS = {"homogeneous": "tab:blue", "1d": "tab:green", "2d": "tab:orange", "3d": "tab:red"}
 
 
@@ -230,7 +246,8 @@ def draw(data, out_dir):
                 y = max(r["error"][q], 1e-6)
                 if r["label"] == case["finest"]:
                     y = 1e-6
-                ax.scatter(r["wall_time"], y, marker=MARKERS[r["scene"]], color=COLOURS[r["scene"]], zorder=3,
+                marker = MODEL_MARKERS.get(r.get("model"), MARKERS[r["scene"]])
+                ax.scatter(r["wall_time"], y, marker=marker, color=COLOURS[r["scene"]], zorder=3,
                            edgecolor="k" if r["as_accurate"][q] else "none", s=36)
                 ax.annotate(r["label"], (r["wall_time"], y), fontsize=6, xytext=(3, 2), textcoords="offset points")
                 if r["label"] == case["auto"].get("run"):
@@ -250,6 +267,8 @@ def draw(data, out_dir):
                 handles.setdefault(lab, h)
         for scene, m in MARKERS.items():
             handles[scene] = plt.Line2D([], [], marker=m, color=COLOURS[scene], ls="none")
+        for tag, m in MODEL_MARKERS.items():
+            handles[REDUCED_LABELS[tag]] = plt.Line2D([], [], marker=m, color="0.4", ls="none")
         fig.legend(handles.values(), handles.keys(), loc="lower center", ncol=4, fontsize=7)
         fig.suptitle(f"speed against accuracy: {sym} (edged: as accurate as the finest run; the finest at the "
                      "bottom edge)", fontsize=9)
@@ -279,8 +298,11 @@ def write_doc(data, path):
             f"difference from the finest is within the 95 % interval of that difference ({COVERAGE:.2f} standard",
             f"errors: Student's t with {data['batches'] - 1} degrees of freedom), for f_agg, J_s and θ alike.",
             "The model's spread is the largest relative change of the homogeneous answer over the",
-            "alternatives of the model's open options. Wall times are those of the process a user starts.", "",
-            structured.PRE_FIX, ""]
+            "alternatives of the model's open options. Wall times are those of the process a user starts.",
+            "Reduced models (docs/reduced.md) are judged against the full model's finest run; a run its own",
+            "flag calls outside the reduced model's assumption says so.", ""]
+    if any(r.get("pre_fix", True) for c in data["cases"].values() for r in c["runs"] if r["scene"] != "homogeneous"):
+        text += [structured.PRE_FIX, ""]
     for name, case in data["cases"].items():
         auto = case["auto"]
         text += [f"## φ = {case['solids_fraction']:g}", "",
@@ -303,7 +325,7 @@ def write_doc(data, path):
                 errs, acc = ["–"] * 3, "not compared: " + r["not_compared"]
             else:
                 errs = [f"{r['error'][q]:.2g}" for q in QUANTITIES]
-                acc = _yes(r["as_accurate"])
+                acc = _yes(r["as_accurate"]) + ("; flagged: its assumption does not hold" if r.get("flagged") else "")
             text.append(f"| {r['label']} | {r['wall_time']:.3g} s | " + " | ".join(cells) + " | "
                         + " | ".join(errs) + f" | {acc} |")
         spread = {q: (max(v) if v else 0.0) for q, v in case["band_relative"].items()}
@@ -336,7 +358,7 @@ def main(argv=None):
     spath = os.path.join(args.out, "structured.json")
     if args.run_missing and not args.quick:
         have = json.load(open(spath))["cases"] if os.path.exists(spath) else {}
-        missing = [n for phi in PHIS for n, kind, _ in field_runs(phi)
+        missing = [n for phi in PHIS for n, kind, _, _ in field_runs(phi)
                    if n not in have and kind != "3d" and n in structured.CASES]
         if missing:
             print(f"running {len(missing)} field runs first: {' '.join(missing)}", flush=True)
