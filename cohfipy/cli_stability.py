@@ -18,6 +18,8 @@ import os
 
 import numpy as np
 
+from .errors import RunError
+
 MAP_PHI = 13        # map points along phi (log-spaced over the sweep's range)
 MAP_V = 6           # ... along v_a,crit (linear)
 
@@ -116,6 +118,21 @@ def _report(args, model, scene, quiet, json_path, mapped, executor) -> int:
     return 0
 
 
+def _lines_on(executor, fn, lines) -> list:
+    """``fn(*line)`` for every line, in order: here, or on ``executor`` with a lost worker's line
+    submitted again (executors.run_all); a line that fails stops the map with what failed."""
+    if executor is None:
+        return [fn(*line) for line in lines]
+    from .executors import run_all
+
+    done, failures = [None] * len(lines), []
+    run_all(executor, lambda i: executor.submit(fn, *lines[i]), len(lines),
+            done.__setitem__, lambda i, why: failures.append(why))
+    if failures:
+        raise RunError(f"{len(failures)} of {len(lines)} lines of the stability map failed; first: {failures[0]}")
+    return done
+
+
 def stability_map(scene, sweep, out, quiet, executor=None) -> dict:
     """The map over the sweep's (phi, v_a,crit) range, its points marked; returns its JSON part.
     ``executor``: a concurrent.futures.Executor to spread the map's lines of constant v_a,crit over."""
@@ -133,7 +150,7 @@ def stability_map(scene, sweep, out, quiet, executor=None) -> dict:
     lines = [(scenes[i:i + len(phis)], points[i:i + len(phis)]) for i in range(0, len(scenes), len(phis))]
     lines += [(case_scenes[i:i + len(phis_case)], case_points[i:i + len(phis_case)])
               for i in range(0, len(case_scenes), len(phis_case))]
-    done = list((executor.map if executor is not None else map)(point_rows, *zip(*lines)))
+    done = _lines_on(executor, point_rows, lines)
     grid_rows = [r for rows in done[:len(vs)] for r in rows]
     case_rows = [r for rows in done[len(vs):] for r in rows]
     if not quiet:

@@ -16,8 +16,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import re
+from concurrent.futures import as_completed
 
-from .errors import InputError
+from .errors import InputError, RunError
 
 _HOST = re.compile(r"[A-Za-z0-9]([A-Za-z0-9.-]{0,251}[A-Za-z0-9])?")   # a host name or an IPv4 address
 _NUMBER = re.compile(r"[0-9]{1,5}")                                     # ASCII digits only
@@ -115,3 +116,69 @@ def _ignore_sigint_plugin():
 
 
 __all__ = ["CONNECT_TIMEOUT", "FORMS", "check", "open_executor", "parse"]
+
+
+#: times a task whose worker was lost (a failure of the worker, not of the task) is submitted
+#: again before it counts as failed
+WORKER_RETRIES = 2
+
+
+def lost_worker_errors() -> tuple:
+    """The exceptions that mean a worker, not the task, failed: a broken pool, a closed connection,
+    and dask's KilledWorker / CommClosedError where dask is installed."""
+    from concurrent.futures import BrokenExecutor
+
+    kinds = [BrokenExecutor, ConnectionError, EOFError]
+    try:
+        from distributed import KilledWorker
+        from distributed.comm.core import CommClosedError
+
+        kinds += [KilledWorker, CommClosedError]
+    except ImportError:
+        pass
+    return tuple(kinds)
+
+
+def run_all(executor, submit, n, done, failed):
+    """Tasks 0..n-1 on ``executor``: ``submit(i)`` returns task i's future; ``done(i, result)`` is
+    called as each returns (in the order they finish) and ``failed(i, why)`` for one that failed.
+    A task whose worker was lost is submitted again, up to WORKER_RETRIES times; one that raised
+    by itself (a RunError, a plugin's exception) is not, as it would raise again. Ctrl-C cancels
+    what is pending and shuts the executor down without waiting."""
+    lost_kinds = lost_worker_errors()
+    attempts, pending = {}, {}
+
+    def again(i):
+        attempts[i] = attempts.get(i, 0) + 1
+        pending[submit(i)] = i
+
+    try:
+        for i in range(n):
+            again(i)
+        while pending:
+            fut = next(as_completed(pending))
+            i = pending.pop(fut)
+            try:
+                result = fut.result()
+            except RunError as exc:   # the task's own failure: running it again gives the same
+                failed(i, str(exc))
+                continue
+            except lost_kinds as exc:   # the worker, not the task
+                why = f"its worker was lost ({type(exc).__name__}: {exc})"
+                if attempts[i] > WORKER_RETRIES:
+                    failed(i, f"{why}, {attempts[i]} times")
+                    continue
+                try:
+                    again(i)
+                except Exception:   # noqa: BLE001 - an executor that cannot take work any more
+                    failed(i, why)
+                continue
+            except Exception as exc:   # noqa: BLE001 - raised by the task itself (a plugin, a bug)
+                failed(i, f"raised {type(exc).__name__}: {exc}")
+                continue
+            done(i, result)   # outside the handlers: its own errors are not the task's
+    except KeyboardInterrupt:
+        for fut in pending:   # not every executor's shutdown takes cancel_futures (dask's does not)
+            fut.cancel()
+        executor.shutdown(wait=False)
+        raise

@@ -5,7 +5,6 @@ from __future__ import annotations
 import multiprocessing
 import os
 import signal
-from concurrent.futures import as_completed
 
 from tqdm import tqdm
 
@@ -122,69 +121,13 @@ def run_sweep(base: Scene, sweep: Sweep, *, kind="homogeneous", jobs=1, out_dir=
     return done
 
 
-#: times a point whose worker was lost (any failure other than the point's own RunError) is
-#: submitted again before it counts as failed
-WORKER_RETRIES = 2
-
-
-def _lost_worker_errors() -> tuple:
-    """The exceptions that mean a worker, not the point, failed: a broken pool, a closed connection,
-    and dask's KilledWorker / CommClosedError where dask is installed."""
-    from concurrent.futures import BrokenExecutor
-
-    kinds = [BrokenExecutor, ConnectionError, EOFError]
-    try:
-        from distributed import KilledWorker
-        from distributed.comm.core import CommClosedError
-
-        kinds += [KilledWorker, CommClosedError]
-    except ImportError:
-        pass
-    return tuple(kinds)
-
-
 def _run_on(executor, tasks, finished, failures):
-    """Every task on ``executor``, one point a task; ``finished([i], rows)`` as each returns. A
-    point whose worker was lost is submitted again (WORKER_RETRIES); one that raised by itself is
-    reported as failed with what it raised, and not run again."""
-    lost_kinds = _lost_worker_errors()
-    attempts = {}
+    """Every task on ``executor``, one point a task (executors.run_all: a point whose worker was
+    lost is submitted again; one that raised by itself is reported with what it raised)."""
+    from .executors import run_all
 
-    def submit(i):
-        attempts[i] = attempts.get(i, 0) + 1
-        return executor.submit(run_reports, [tasks[i]])
-
-    pending = {}
-    try:
-        for i in range(len(tasks)):
-            pending[submit(i)] = i
-        while pending:
-            fut = next(as_completed(pending))
-            i = pending.pop(fut)
-            try:
-                rows = fut.result()
-            except RunError as exc:   # the point's own failure: running it again gives the same
-                failures.append((tasks[i][0], str(exc)))
-                continue
-            except lost_kinds as exc:   # the worker, not the point
-                why = f"its worker was lost ({type(exc).__name__}: {exc})"
-                if attempts[i] > WORKER_RETRIES:
-                    failures.append((tasks[i][0], f"{why}, {attempts[i]} times"))
-                    continue
-                try:
-                    pending[submit(i)] = i
-                except Exception:   # noqa: BLE001 - an executor that cannot take work any more
-                    failures.append((tasks[i][0], why))
-                continue
-            except Exception as exc:   # noqa: BLE001 - raised by the point itself (a plugin, a bug)
-                failures.append((tasks[i][0], f"raised {type(exc).__name__}: {exc}"))
-                continue
-            finished([i], rows)   # outside the handlers: its own errors are not the point's
-    except KeyboardInterrupt:
-        for fut in pending:   # not every executor's shutdown takes cancel_futures (dask's does not)
-            fut.cancel()
-        executor.shutdown(wait=False)
-        raise
+    run_all(executor, lambda i: executor.submit(run_reports, [tasks[i]]), len(tasks),
+            lambda i, rows: finished([i], rows), lambda i, why: failures.append((tasks[i][0], why)))
 
 
 def _ignore_sigint():

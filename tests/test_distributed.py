@@ -20,7 +20,8 @@ import cohfipy as cf
 from cohfipy import executors
 from cohfipy.errors import InputError, RunError
 from cohfipy.params import apply_settings
-from cohfipy.sweep import WORKER_RETRIES, run_sweep
+from cohfipy.executors import WORKER_RETRIES
+from cohfipy.sweep import run_sweep
 
 distributed = pytest.importorskip("distributed")
 
@@ -96,11 +97,11 @@ class LosingExecutor(concurrent.futures.Executor):
     """Runs tasks in this thread; the first ``lose`` submissions of each point come back as a lost
     worker (ConnectionError), as a dask or MPI worker that died would."""
 
-    def __init__(self, lose):
-        self.lose, self.submitted = lose, {}
+    def __init__(self, lose, key=lambda args: tuple(sorted(args[0][0][0].items()))):
+        self.lose, self.submitted, self.key = lose, {}, key
 
     def submit(self, fn, *args, **kwargs):
-        point = tuple(sorted(args[0][0][0].items()))
+        point = self.key(args)
         self.submitted[point] = self.submitted.get(point, 0) + 1
         fut = concurrent.futures.Future()
         if self.submitted[point] <= self.lose:
@@ -230,3 +231,19 @@ def test_the_stability_map_on_a_local_cluster_equals_the_serial_map(client, monk
     for a, b in zip(serial["points"] + serial["cases"], spread["points"] + spread["cases"]):
         assert a == b   # one batched integration a line in both: the same numbers
     assert np.isfinite([r["growth_rate_grid"] for r in spread["points"]]).all()
+
+
+def test_a_stability_map_line_whose_worker_is_lost_is_run_again(monkeypatch):
+    from cohfipy import cli_stability
+
+    monkeypatch.setattr(cli_stability, "MAP_PHI", 3)   # so the map's line is not the cases' line
+    monkeypatch.setattr(cli_stability, "MAP_V", 1)
+    sweep = cf.Sweep(grid={"cohesion.v_a_crit": [0.0034], "solids_fraction": [0.0025, 0.04]}, x="solids_fraction")
+    serial = cli_stability.stability_map(_riser(), sweep, None, True)
+    pool = LosingExecutor(lose=WORKER_RETRIES, key=lambda args: repr(args[1]))   # a line: its points
+    again = cli_stability.stability_map(_riser(), sweep, None, True, pool)
+    assert set(pool.submitted.values()) == {WORKER_RETRIES + 1}
+    assert again["points"] == serial["points"] and again["cases"] == serial["cases"]
+    with pytest.raises(RunError, match=r"2 of 2 lines of the stability map failed; first: its worker was lost"):
+        cli_stability.stability_map(_riser(), sweep, None, True,
+                                    LosingExecutor(lose=WORKER_RETRIES + 1, key=lambda args: repr(args[1])))
