@@ -61,8 +61,19 @@ def parser(doc: str, *, repeats=None):
     ap = argparse.ArgumentParser(description=doc.splitlines()[0])
     if repeats is not None:
         ap.add_argument("--repeats", type=int, default=repeats)
-    ap.add_argument("--out", default=os.path.join(os.path.dirname(os.path.abspath(__file__)), "results"))
+    ap.add_argument("--out", default=RESULTS)
     return ap
+
+
+RESULTS = os.path.join(os.path.dirname(os.path.abspath(__file__)), "results")
+
+
+def doc_path(out: str, name: str) -> str:
+    """Where a benchmark writes its generated page ``name``: docs/ for the committed results
+    folder, beside the JSON for any other --out (a trial run leaves the tree as it was)."""
+    if os.path.abspath(out) == RESULTS:
+        return os.path.join(os.path.dirname(os.path.dirname(RESULTS)), "docs", name)
+    return os.path.join(out, name)
 
 
 def parse(ap, argv):

@@ -45,7 +45,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
 import structured  # noqa: E402
-from _common import WRAPPER, machine, parse, parser, run_main  # noqa: E402
+from _common import WRAPPER, doc_path, machine, parse, parser, run_main  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 PHIS = (0.00225, 0.01, 0.04)
@@ -350,7 +350,7 @@ def main(argv=None):
     ap.add_argument("--redraw", action="store_true", help="only redraw the figures from the JSON")
     args = parse(ap, argv)
     path = os.path.join(args.out, "speed_accuracy.json")
-    doc = os.path.join(ROOT, "docs", "speed_accuracy.md")
+    doc = doc_path(args.out, "speed_accuracy.md")
     if args.redraw:   # the verdicts are judged again: they follow from the runs' numbers
         data = json.load(open(path))
         data["cases"] = {name: judge(case) for name, case in data["cases"].items()}

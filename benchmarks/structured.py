@@ -29,7 +29,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import WRAPPER, machine, parse, parser, run_main  # noqa: E402
+from _common import WRAPPER, doc_path, machine, parse, parser, run_main  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 NON_COHESIVE = ["closures.cohesion=non_cohesive", "options.mfix_gas_terms=true"]
@@ -348,7 +348,7 @@ def main(argv=None):
             print(f"  {r.get('failed') or ''} {r['wall_time']:.0f} s", flush=True)
     ordered = {n: data["cases"][n] for n in CASES if n in data["cases"]}
     draw(ordered, args.out)
-    write_doc(ordered, os.path.join(ROOT, "docs", "structured.md"))
+    write_doc(ordered, doc_path(args.out, "structured.md"))
     return 0
 
 
