@@ -151,3 +151,20 @@ def test_the_homogeneous_scene_says_it_integrates_the_full_balance():
     res = homogeneous.run(sc)
     assert any("field-scene reduction" in n for n in res.report["notes"])
     assert res.report["steady"]
+
+
+def test_a_failed_algebraic_step_names_a_runaway_theta_as_its_cause():
+    """The seeded column at phi = 0.04 with the algebraic form stops at 0.365 s (benchmarks/
+    structured.py, 1d_phi0.04_algebraic): a cell emptied to phi ~ 1e-6 took theta to 6e5 m^2/s^2.
+    The failure says so; a failure at an ordinary theta does not blame the reduced model."""
+    from cohfipy.fields.coupling import HOT_THETA, StepStats, Stepper
+
+    stepper = Stepper.__new__(Stepper)   # only its record of the failed attempt is read
+    stepper._attempt = StepStats(hottest=(5.8e5, 100, 1.2e-6))
+    hint = stepper._algebraic_hint()
+    assert "theta = 5.8e+05 m^2/s^2 in cell 100 (phi = 1.2e-06)" in hint
+    assert "options.granular_energy=transport" in hint
+    stepper._attempt = StepStats(hottest=(0.1 * HOT_THETA, 3, 0.04))
+    assert stepper._algebraic_hint() == ""
+    stepper._attempt = StepStats()   # the full balance records no hottest cell
+    assert stepper._algebraic_hint() == ""

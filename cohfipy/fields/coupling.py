@@ -49,6 +49,10 @@ LIMITS = ("cfl", "sweeps", "dt_max", "dt_min")
 #: is that of steps converged to 1e-6, within 0.1 % of its error.
 MIN_SWEEPS = 2
 
+#: [m^2 s^-2] a failed step of the algebraic granular energy with theta above this (fluctuations of
+#: 1 m/s, a hundred times a doublet's terminal slip here) names it as the cause (Stepper._algebraic_hint)
+HOT_THETA = 1.0
+
 
 @dataclass
 class StepStats:
@@ -67,6 +71,8 @@ class StepStats:
     dropped: float = math.nan
     #: options.population = "equilibrium": the doublets' transport over their formation (population.equilibrium)
     dropped_population: float = math.nan
+    #: options.granular_energy = "algebraic": (the largest theta [m^2 s^-2], its cell, its phi) of the last sweep
+    hottest: tuple = None
 
 
 class NotConverged(Exception):
@@ -151,6 +157,8 @@ class Stepper:
         work = self.options.stress_work
         if self.options.granular_energy == "algebraic":
             theta, clipped, residual, stats.dropped = energy.equilibrium(ctx, face, stress_work=work)
+            i = int(np.argmax(theta))
+            stats.hottest = (float(theta[i]), i, float(ctx.alpha[0][i] + ctx.alpha[1][i]))
             return theta, clipped, residual
         theta, clipped, residual, _ = energy.solve(ctx, face, self.solvers["energy"], stress_work=work,
                                                    tolerance=linear)
@@ -264,10 +272,23 @@ class Stepper:
                 dt *= 0.5
                 if dt < self.numerics.dt_min:
                     raise RunError(f"the field step from t = {state.t:.6g} s did not converge down to "
-                                   f"numerics.dt_min = {self.numerics.dt_min:g} s; last attempt: {why}") from None
+                                   f"numerics.dt_min = {self.numerics.dt_min:g} s; last attempt: {why}"
+                                   + self._algebraic_hint()) from None
         stats.retries, stats.failures, stats.failed_sweeps = len(failures), failures, wasted
         new.dt, stats.limit = self.next_dt(new, dt, stats)
         return new, stats
+
+    def _algebraic_hint(self) -> str:
+        """What the algebraic granular energy did in the failed attempt, where it explains it: its
+        local equilibrium has no bound where a cell empties (the viscous heating stays while the
+        dissipation goes as phi^2), and a transported theta is what the full balance gives there."""
+        hot = self._attempt.hottest if self._attempt is not None else None
+        if hot is None or hot[0] < HOT_THETA:
+            return ""
+        theta, i, phi = hot
+        return (f"; the algebraic granular energy reached theta = {theta:.3g} m^2/s^2 in cell {i} (phi = {phi:.3g}), "
+                "where the local balance leaves the shear heating nothing to balance it: run "
+                "options.granular_energy=transport (docs/reduced.md)")
 
     def cfl_dt(self, state: FieldState) -> float:
         """The CFL limit [s]: numerics.cfl h / |U_k,f| over the faces where phase k carries mass (gas
