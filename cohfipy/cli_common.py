@@ -72,9 +72,13 @@ def guarded(work, prog: str, *, console: bool = False) -> int:
             return EXIT_RUN_FAILED
         except Terminated:
             print(f"{prog}: terminated by SIGTERM; {_kept()}", file=sys.stderr)
+            if console:
+                _last_line()
             return EXIT_TERMINATED
         except KeyboardInterrupt:
             print(f"{prog}: interrupted; {_kept()}", file=sys.stderr)
+            if console:
+                _last_line()
             return EXIT_INTERRUPTED
         except BrokenPipeError:
             raise
@@ -130,6 +134,18 @@ def _kept() -> str:
     from . import io
 
     return io.kept_summary()
+
+
+def _last_line():
+    """After the one line an interrupted run prints, nothing more reaches the user: standard error
+    goes to /dev/null for the rest of the exit. The exit's hooks are libraries' (dask closes a
+    LocalCluster that a Ctrl-C caught half-started, and that close printed a traceback)."""
+    try:
+        sys.stderr.flush()
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 2)
+    except (OSError, ValueError):
+        pass
 
 
 def _quiet_exit():

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import re
 from concurrent.futures import as_completed
 
@@ -79,8 +80,9 @@ def open_executor(spec: str):
         if kind == "dask-local":
             # one thread a worker: the solvers are numpy-bound, and threads would share one GIL; the
             # dashboard on a free port (None still takes 8787, and warns when another cluster has it)
-            cluster = stack.enter_context(LocalCluster(n_workers=arg, threads_per_worker=1, processes=True,
-                                                       dashboard_address=":0", silence_logs=logging.ERROR))
+            with _workers_start_quietly():
+                cluster = stack.enter_context(LocalCluster(n_workers=arg, threads_per_worker=1, processes=True,
+                                                           dashboard_address=":0", silence_logs=logging.ERROR))
             address = cluster.scheduler_address
         else:
             address = arg
@@ -93,6 +95,32 @@ def open_executor(spec: str):
         if kind == "dask-local":
             client.register_plugin(_ignore_sigint_plugin())
         yield client.get_executor(pure=False)
+
+
+@contextlib.contextmanager
+def _workers_start_quietly():
+    """Standard error (file descriptor 2) on /dev/null while a LocalCluster starts its worker
+    processes, which inherit it: a Ctrl-C to the terminal's process group in those 2-3 s reaches
+    the half-started workers too, and each printed its KeyboardInterrupt traceback. This process
+    gets the Ctrl-C as at any other time, and says so in its one line once standard error is back.
+    The workers' own logs are silenced anyway (silence_logs); what a task raises comes back through
+    its future."""
+    import sys
+
+    try:
+        sys.stderr.flush()
+        saved = os.dup(2)
+    except (OSError, ValueError):   # no usable fd 2 (an embedding host): nothing to redirect
+        yield
+        return
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
 
 
 def _ignore_sigint_plugin():

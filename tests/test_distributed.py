@@ -247,3 +247,32 @@ def test_a_stability_map_line_whose_worker_is_lost_is_run_again(monkeypatch):
     with pytest.raises(RunError, match=r"2 of 2 lines of the stability map failed; first: its worker was lost"):
         cli_stability.stability_map(_riser(), sweep, None, True,
                                     LosingExecutor(lose=WORKER_RETRIES + 1, key=lambda args: repr(args[1])))
+
+
+@pytest.mark.parametrize("delay", [1.0, 2.0, 2.6])
+def test_ctrl_c_while_a_local_cluster_starts_is_one_line_and_exit_130(tmp_path, delay):
+    """A terminal's Ctrl-C goes to the whole process group, half-started dask workers included
+    (2-3 s into the start here, they printed tracebacks, and dask's exit hook printed another):
+    one line, exit 130, no process left behind."""
+    def default_signals():
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+    proc = subprocess.Popen([sys.executable, "-m", "cohfipy", "sweep", "models/case2.py", "--scene", "homogeneous",
+                             "--executor", "dask-local:2", "--no-progress", "--out", str(tmp_path / "out")],
+                            cwd=os.path.join(os.path.dirname(__file__), ".."), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=default_signals)
+    time.sleep(delay)
+    os.killpg(proc.pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("cohfipy: interrupted;"), err
+    # the workers leave with the run (within dask's close timeout); a zombie awaiting its reaper is gone
+    deadline, left = time.monotonic() + 20.0, None
+    while time.monotonic() < deadline:
+        ps = subprocess.run(["ps", "-o", "pid=,stat=", "-g", str(proc.pid)], capture_output=True, text=True).stdout
+        left = [line.split()[0] for line in ps.splitlines() if not line.split()[1].startswith("Z")]
+        if not left:
+            break
+        time.sleep(0.5)
+    assert left == [], f"processes left in the run's group: {left}"
