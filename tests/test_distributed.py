@@ -249,11 +249,13 @@ def test_a_stability_map_line_whose_worker_is_lost_is_run_again(monkeypatch):
                                     LosingExecutor(lose=WORKER_RETRIES + 1, key=lambda args: repr(args[1])))
 
 
-@pytest.mark.parametrize("delay", [1.0, 2.0, 2.6])
+@pytest.mark.parametrize("delay", [0.0, 0.3, 0.8])
 def test_ctrl_c_while_a_local_cluster_starts_is_one_line_and_exit_130(tmp_path, delay):
     """A terminal's Ctrl-C goes to the whole process group, half-started dask workers included
     (2-3 s into the start here, they printed tracebacks, and dask's exit hook printed another):
-    one line, exit 130, no process left behind."""
+    one line, exit 130, no process left behind. The Ctrl-C comes ``delay`` after the first worker
+    process appears (earlier, while Python imports, it can land in an import lock's weakref
+    callback, where CPython reports it as ignored: not this project's to mend)."""
     def default_signals():
         signal.signal(signal.SIGINT, signal.default_int_handler)
 
@@ -261,6 +263,12 @@ def test_ctrl_c_while_a_local_cluster_starts_is_one_line_and_exit_130(tmp_path, 
                              "--executor", "dask-local:2", "--no-progress", "--out", str(tmp_path / "out")],
                             cwd=os.path.join(os.path.dirname(__file__), ".."), stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True, preexec_fn=default_signals)
+    deadline = time.monotonic() + 60.0
+    while time.monotonic() < deadline and proc.poll() is None:
+        group = subprocess.run(["ps", "-o", "pid=", "-g", str(proc.pid)], capture_output=True, text=True).stdout
+        if len(group.split()) > 1:   # the cluster has started spawning
+            break
+        time.sleep(0.05)
     time.sleep(delay)
     os.killpg(proc.pid, signal.SIGINT)
     _, err = proc.communicate(timeout=120)
