@@ -168,3 +168,43 @@ def test_a_failed_algebraic_step_names_a_runaway_theta_as_its_cause():
     assert stepper._algebraic_hint() == ""
     stepper._attempt = StepStats()   # the full balance records no hottest cell
     assert stepper._algebraic_hint() == ""
+
+
+def test_the_mass_the_population_split_moves_carries_its_momentum():
+    """A uniform box whose doublets are half their equilibrium share, all solids moving with the
+    singlets' velocity: one step of 1 us makes the split move the other half, from singlets to
+    doublets. The mass it moves comes with the singlets' velocity, so the doublets keep it (drag
+    changes it by ~ dt beta / (rho_s phi_2) ~ 1e-2 here); without the split's momentum the new
+    doublets would come in at rest and halve the doublets' velocity."""
+    sc = cf.apply_settings(RISER, {"solids_fraction": 0.04, "options.population": "equilibrium",
+                                   "box.cells": "1,4,1", "end_time": 1e-6, "numerics.dt_initial": 1e-6,
+                                   "numerics.frames": 1})
+    full = dataclasses.replace(sc, end_time=2.0, options=dataclasses.replace(sc.options, population="transport"))
+    base = base_state(full)
+    start = FieldState.steady(Grid.of(sc.box, "1d"), base, dt=1e-6)
+    start.n_2 = 0.5 * start.n_2
+    start.n_1 = (base.n_1 + 2 * base.n_2) - 2 * start.n_2          # the same particles
+    v = start.grid.vertical
+    start.u[1][v] = start.u[0][v].copy()
+    start.flux[1][v] = start.flux[0][v].copy()
+    end = field_run.run(sc, "1d", initial=start).state
+    assert np.allclose(end.n_2, base.n_2, rtol=0.05)               # the split moved the other half
+    u_1, u_2 = float(np.mean(end.u[0][v])), float(np.mean(end.u[1][v]))
+    assert abs(u_2 / u_1 - 1) < 0.05, (u_1, u_2)
+
+
+def test_the_population_at_equilibrium_conserves_the_particles_and_the_mixture_momentum():
+    """The split moves mass between the sizes: the total particle volume stays to round-off, and
+    the mixture momentum zero to round-off once the sweeps converge, as the full model's do
+    (tests/test_fields.py)."""
+    sc = cf.apply_settings(RISER, {"solids_fraction": 0.04, "options.population": "equilibrium",
+                                   "box.cells": "1,56,1", "end_time": 0.02, "numerics.sweep_tolerance": 1e-9,
+                                   "numerics.frames": 1})
+    full = dataclasses.replace(sc, end_time=2.0, options=dataclasses.replace(sc.options, population="transport"))
+    start = FieldState.steady(Grid.of(sc.box, "1d"), base_state(full), dt=sc.numerics.dt_initial,
+                              perturbation=0.03)   # 3 %: the split moves mass from the first step on
+    res = field_run.run(sc, "1d", initial=start)
+    volume = res.series["particle_volume"]
+    assert np.max(np.abs(volume - volume[0])) < 1e-12 * volume[0]
+    scale = 2500.0 * 0.04 * np.max(np.abs(res.series["slip_doublet"]))
+    assert np.max(np.abs(res.series["mixture_momentum"])) < 1e-8 * scale

@@ -51,6 +51,9 @@ class Context:
     #: the total solid fraction the closures saw (snapped) and the drag law's (branch_phi) [-]
     phi: np.ndarray = None
     drag_phi: np.ndarray = None
+    #: options.population = "equilibrium": the mass its split moves (singlets to doublets, back)
+    #: [kg m^-3 s^-1] beyond R_agg and R_brk, whose momentum the momentum balances carry
+    split_transfer: tuple = None
 
     @property
     def drag(self):

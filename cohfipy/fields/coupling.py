@@ -189,7 +189,8 @@ class Stepper:
         g, dec, flux = self.grid, self.fipy, it.flux
         n_1, n_2 = fipy_terms.solve_population(dec, ctx, flux, self.fipy_solver)
         if self.options.population == "equilibrium":
-            n_1, n_2, stats.dropped_population = population.split(ctx, flux, np.maximum(n_1, 0.0), np.maximum(n_2, 0.0))
+            n_1, n_2, stats.dropped_population, ctx.split_transfer = population.split(
+                ctx, flux, np.maximum(n_1, 0.0), np.maximum(n_2, 0.0))
         change_n = _change(n_1 + 2 * n_2, it.n_1 + 2 * it.n_2) + _change(n_2, it.n_2, scale=np.max(n_1 + 2 * n_2))
         it.n_1, it.n_2 = np.maximum(n_1, 0.0), np.maximum(n_2, 0.0)
         ctx.alpha = it.fractions(self.physics.v_1)

@@ -77,6 +77,8 @@ def declare(ctx: Context, c: int, flux) -> list:
     beta_1, beta_2 = ctx.drag
     # mass transfer carries momentum: singlets lose 2 m1 R_agg u_1, gain 2 m1 R_brk u_2; doublets the reverse
     r_agg, r_brk = 2.0 * ph.m_1 * loc.r_agg, 2.0 * ph.m_1 * loc.r_brk
+    if ctx.split_transfer is not None:   # the population at equilibrium moves more (population.split)
+        r_agg, r_brk = r_agg + ctx.split_transfer[0], r_brk + ctx.split_transfer[1]
     # drag beta_i (u_g - u_i) on phase i and the opposite on the gas; K21 (u_2 - u_1) on singlets
     couplings = {SINGLETS: [(0, -(beta_1 + loc.k_21 + r_agg)), (2, beta_1), (1, loc.k_21 + r_brk)],
                  DOUBLETS: [(1, -(beta_2 + loc.k_21 + r_brk)), (2, beta_2), (0, loc.k_21 + r_agg)],

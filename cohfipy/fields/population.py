@@ -74,20 +74,24 @@ DROPPED_LIMIT = 0.1
 def equilibrium(ctx: Context, flux, solver):
     """(n_1, n_2, cells clipped, dropped share) with the reactions at equilibrium: :func:`solve`'s
     answer (each species convected by its own phase, the total conserved to round-off) put
-    through :func:`split`."""
+    through :func:`split`, whose mass transfer goes to ``ctx.split_transfer`` for the momentum."""
     n_1, n_2, clipped, _ = solve(ctx, flux, solver)
-    n_1, n_2, dropped = split(ctx, flux, n_1, n_2)
+    n_1, n_2, dropped, ctx.split_transfer = split(ctx, flux, n_1, n_2)
     return n_1, n_2, clipped, dropped
 
 
 def split(ctx: Context, flux, n_1, n_2):
-    """(n_1, n_2, dropped share): the total q = n_1 + 2 n_2 split in each cell so that
+    """(n_1, n_2, dropped share, transfer): the total q = n_1 + 2 n_2 split in each cell so that
     k_agg n_1 = k_brk n_2 (k_agg, k_brk from the current iterate: both are proportional to n_1, so
     the split does not depend on it); a cell where nothing collides keeps the given split. The
     dropped share is what the full doublet balance's transient and convection amount to at the
     split, over the box's aggregation rate: sum |V (dn_2/dt + div(n_2 U_2) - R_agg + R_brk)| /
-    sum(V R_agg)."""
+    sum(V R_agg). ``transfer``: the mass the split moves beyond the solve's reactions, per unit
+    volume and time, singlets to doublets and back, (2 m_1 max(dn_2, 0), 2 m_1 max(-dn_2, 0)) / dt
+    [kg m^-3 s^-1]; the momentum balances carry its momentum (momentum.declare), or the split
+    would move mass between the sizes without the momentum it has."""
     q = n_1 + 2.0 * n_2
+    solved = n_2
     rates = ctx.k_brk + 2.0 * ctx.k_agg
     doublet_share = np.where(rates > 0.0, ctx.k_agg / np.where(rates > 0.0, rates, 1.0),
                              n_2 / np.where(q > 0.0, q, 1.0))
@@ -102,7 +106,8 @@ def split(ctx: Context, flux, n_1, n_2):
     reaction = g.volume * (ctx.k_agg * n_1 - ctx.k_brk * n_2)
     formed = float(np.sum(g.volume * ctx.k_agg * n_1))
     dropped = float(np.sum(np.abs(transport - reaction)) / formed) if formed > 0.0 else 0.0
-    return n_1, n_2, dropped
+    moved = 2.0 * ctx.physics.m_1 * (n_2 - solved) / ctx.dt
+    return n_1, n_2, dropped, (np.maximum(moved, 0.0), np.maximum(-moved, 0.0))
 
 
 __all__ = ["declare", "assemble", "solve", "equilibrium", "split"]
