@@ -111,9 +111,10 @@ def _commit():
         return "unknown"
 
 
-def run_case(name, end_time, keep=None):
+def run_case(name, end_time, keep=None, limit=None):
     """Run one case; ``keep``: a folder to keep its frames and checkpoints in (DIR/NAME; a later
-    run can restart from them), else they go with a temporary folder."""
+    run can restart from them), else they go with a temporary folder; ``limit``: wall seconds
+    after which the run is stopped and recorded as failed, with how far it got."""
     kind, sets, *fixed = CASES[name]
     end_time = fixed[0] if fixed else end_time
     with tempfile.TemporaryDirectory() as tmp:
@@ -129,7 +130,12 @@ def run_case(name, end_time, keep=None):
         child = subprocess.Popen([sys.executable, "-c", WRAPPER, info, *argv], stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, text=True)
         try:
+            _, stderr = child.communicate(timeout=limit)
+        except subprocess.TimeoutExpired:
+            child.terminate()   # SIGTERM: the run keeps a checkpoint and says where it was
             _, stderr = child.communicate()
+            stderr = (stderr.strip() + f"\nstopped by the benchmark's --limit of {limit:g} s"
+                      + _reached(frames)).strip()
         finally:
             if child.poll() is None:
                 child.kill()
@@ -137,9 +143,24 @@ def run_case(name, end_time, keep=None):
         wall = time.perf_counter() - start
         if not os.path.exists(info) or json.load(open(info))["code"] != 0:
             return dict(kind=kind, sets=sets, end_time=end_time, commit=_commit(),
-                        failed=proc.stderr.strip().splitlines()[-1:], wall_time=wall)
+                        failed=proc.stderr.strip().splitlines()[-2:] if "--limit" in proc.stderr
+                        else proc.stderr.strip().splitlines()[-1:], wall_time=wall)
         meta, res = json.load(open(info)), json.load(open(result))
         return summarise(name, kind, sets, end_time, res, wall, meta["maxrss_kb"] / 1024.0, frames)
+
+
+def _reached(frames) -> str:
+    """' at t = T s (step N, dt D s)' from the checkpoint a stopped run kept in ``frames``, or ''."""
+    import glob
+
+    for path in glob.glob(os.path.join(frames, "*_checkpoint.npz")):
+        try:
+            with np.load(path) as cp:
+                return (f" at t = {float(cp['state.t']):.4g} s (step {int(cp['state.step'])}, "
+                        f"dt {float(cp['state.dt']):.2g} s)")
+        except (OSError, KeyError, ValueError):
+            pass
+    return ""
 
 
 def summarise(name, kind, sets, end_time, res, wall, peak_mb, frames):
@@ -245,7 +266,8 @@ def table(results) -> str:
             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for name, r in results.items():
         if "stats" not in r:
-            why = " ".join(r["failed"]).split("; kept:")[0]   # the run's own line, without its temporary paths
+            # the run's own line (and a --limit's), without the temporary paths it kept
+            why = "; ".join(line.split("; kept:")[0] for line in r["failed"])
             rows.append(f"| {name}{' †' if pre_fix(r) else ''} | | {r['end_time']:g} | failed: {why} "
                         f"| | | | | | | | | | {r['wall_time']:.0f} s | |")
             continue
@@ -325,6 +347,8 @@ def main(argv=None):
     ap.add_argument("--list", action="store_true")
     ap.add_argument("--redraw", action="store_true", help="only redraw figures and the table from the JSON")
     ap.add_argument("--keep", default=None, help="keep each case's frames and checkpoints in KEEP/NAME")
+    ap.add_argument("--limit", type=float, default=None, help="stop a case after LIMIT wall seconds (recorded "
+                                                              "as failed, with where it was)")
     args = parse(ap, argv)
     if args.list:
         print("\n".join(f"{n}: {c[0]} {' '.join(c[1])}" + (f" end_time={c[2]:g}" if len(c) > 2 else "")
@@ -338,7 +362,7 @@ def main(argv=None):
             if name not in CASES:
                 raise SystemExit(f"unknown case {name!r}; --list shows them")
             print(f"{name} ...", flush=True)
-            r = run_case(name, args.end_time, args.keep)
+            r = run_case(name, args.end_time, args.keep, args.limit)
             # re-read before writing: another run of this benchmark may have added cases meanwhile
             data = json.load(open(path)) if os.path.exists(path) else {"cases": {}}
             data["cases"][name], data["machine"] = r, machine()
