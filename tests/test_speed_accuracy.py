@@ -55,11 +55,14 @@ def test_judge_on_a_made_up_case():
                       _run("1-D", "1d", 112, 80.0, (0.052, 5.1, 2e-4), se=0.001, default=True),
                       _run("2-D coarse", "2d", 728, 300.0, (0.0515, 5.0, 2e-4), se=0.002),
                       _run("2-D", "2d", 2800, 1700.0, (0.050, 5.0, 2e-4), se=0.001, default=True),
-                      _run("3-D", "3d", 70000, 2600.0, (0.2, 6.0, 1e-5), end_time=0.25, default=True)],
+                      _run("3-D", "3d", 70000, 2600.0, (0.2, 6.0, 1e-5), end_time=0.25, default=True),
+                      # a reduced model on more cells is judged, never the reference
+                      dict(_run("2-D fine, algebraic θ", "2d", 11200, 900.0, (0.07, 5.0, 3e-4), se=0.001),
+                           model="algebraic")],
                 band={"default": dict(agglomerate_fraction=0.1, entrainment_rate=5.0, theta=1e-4),
                       "a=b": dict(agglomerate_fraction=0.13, entrainment_rate=5.5, theta=1e-4)},
                 auto=dict(scene="2d", own_branch_rule="homogeneous"))
-    case["runs"][-1]["not_compared"] = "0.25 s only"
+    next(r for r in case["runs"] if r["label"] == "3-D")["not_compared"] = "0.25 s only"
     out = sa.judge(case)
     assert out["finest"] == "2-D"    # the 3-D box is not compared: 0.25 s
     runs = {r["label"]: r for r in out["runs"]}
@@ -74,6 +77,9 @@ def test_judge_on_a_made_up_case():
     assert out["auto"]["run"] == "2-D" and out["auto"]["own_branch_rule_run"] == "0-D"
     assert out["band_relative"]["agglomerate_fraction"] == pytest.approx([0.3])
     assert "error" not in runs["3-D"]
+    reduced = runs["2-D fine, algebraic θ"]
+    assert reduced["error"]["agglomerate_fraction"] == pytest.approx(0.4)
+    assert reduced["as_accurate"]["agglomerate_fraction"] is False
 
 
 @pytest.fixture(scope="module")
