@@ -136,10 +136,13 @@ def test_across_a_drag_jump_the_branch_that_grows_decides():
     full = analysis.analyse(scene)
     assert full["scene"] == "2d" and full["growth_rate"] == pytest.approx(both.growth_rate, rel=1e-9)
     assert full["mechanism"]["family"] == full["fastest_mode"]["family"]
+    # the verdict is the deciding branch's; the closure's own branch alone is stable
+    assert full["stable"] is False and full["own_branch_stable"] is True
     own = cf.apply_settings(scene, {"numerics.auto_branches": "own"})
     kept = analysis.decide(own)
     assert kept.kind == "homogeneous" and kept.growth_rate < 0 and "jump" in kept.warning
-    assert analysis.analyse(own, with_mechanism=False)["scene"] == "homogeneous"
+    kept_report = analysis.analyse(own, with_mechanism=False)
+    assert kept_report["scene"] == "homogeneous" and kept_report["stable"] is True
     # a run too short for the other branch to grow a thousandfold (12 s^-1 x 0.5 s = 6 e-folds) stays 0-D
     assert analysis.decide(cf.apply_settings(scene, {"end_time": 0.5})).kind == "homogeneous"
     with pytest.raises(cf.InputError, match="numerics.auto_branches"):

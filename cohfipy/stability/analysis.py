@@ -142,7 +142,9 @@ def analyse(scene, *, with_mechanism: bool = True) -> dict:
     kind, reason = choose(growing, worst, end_time, num, box)
     reason += ACROSS if across else ""
     report = {"scene": kind, "scene_reason": reason, "basis": num.stability_basis,
-              "stable": rep["stable"],
+              # the deciding mode's verdict (across a drag jump with auto_branches = both, the other
+              # branch's), and the closure's own branch's alone
+              "stable": worst is None or worst.growth_rate <= 0.0, "own_branch_stable": rep["stable"],
               "growth_rate": None if worst is None else worst.growth_rate,
               "wavevector": None if worst is None else list(worst.wavevector),
               "fastest_mode": None if worst is None else worst.to_dict(),
