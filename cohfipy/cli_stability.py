@@ -8,8 +8,9 @@ admissible mode of each family (growth rate, e-folds over the run, phase speed, 
 smallest unstable box, the mechanism of the fastest mode and the scene ``--scene auto`` runs. The
 JSON carries all of it (growth_rate, wavevector, stable: the deciding branch's verdict, and
 own_branch_stable, scene, scene_reason, phase_speed, the dominant eigenvector, the growth-rate
-curves); ``--out DIR`` (default results/<name>_stability) gets the JSON and the figures: growth rate against |k| per family, and for a model with a sweep
-over solids_fraction and cohesion.v_a_crit the stability map.
+curves); ``--out DIR`` (default results/<name>_stability) gets the JSON and the figures: growth
+rate against |k| per family, and for a model with a sweep over solids_fraction and
+cohesion.v_a_crit the stability map.
 """
 from __future__ import annotations
 
