@@ -10,12 +10,15 @@ import sys
 import time
 
 #: ``python -c WRAPPER INFO.json ARGS...``: the cohfipy CLI in a fresh interpreter, writing its exit
-#: code and its own peak memory [kB] to INFO.json (benchmarks/fields.py, benchmarks/structured.py)
+#: code, its own peak memory [kB] and CPU time [s] to INFO.json (benchmarks/fields.py,
+#: benchmarks/structured.py): the CPU time is the cost a run would have alone, whatever else shares
+#: the cores with it (the wall time is what the user waits, load included)
 WRAPPER = """
 import json, resource, sys
 from cohfipy.cli import main
 code = main(sys.argv[2:])
-json.dump({"code": code, "maxrss_kb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}, open(sys.argv[1], "w"))
+use = resource.getrusage(resource.RUSAGE_SELF)
+json.dump({"code": code, "maxrss_kb": use.ru_maxrss, "cpu_s": use.ru_utime + use.ru_stime}, open(sys.argv[1], "w"))
 """
 
 

@@ -146,7 +146,10 @@ def run_case(name, end_time, keep=None, limit=None):
                         failed=proc.stderr.strip().splitlines()[-2:] if "--limit" in proc.stderr
                         else proc.stderr.strip().splitlines()[-1:], wall_time=wall)
         meta, res = json.load(open(info)), json.load(open(result))
-        return summarise(name, kind, sets, end_time, res, wall, meta["maxrss_kb"] / 1024.0, frames)
+        out = summarise(name, kind, sets, end_time, res, wall, meta["maxrss_kb"] / 1024.0, frames)
+        if "cpu_s" in meta:
+            out["cpu_time"] = meta["cpu_s"]
+        return out
 
 
 def _reached(frames) -> str:
