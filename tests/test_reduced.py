@@ -155,7 +155,7 @@ def test_the_homogeneous_scene_says_it_integrates_the_full_balance():
 
 def test_a_failed_algebraic_step_names_a_runaway_theta_as_its_cause():
     """The seeded column at phi = 0.04 with the algebraic form stops at 0.365 s (benchmarks/
-    structured.py, 1d_phi0.04_algebraic): a cell emptied to phi ~ 1e-6 took theta to 6e5 m^2/s^2.
+    structured.py, 1d_phi0.04_algebraic): a void cell at phi = 0.002 took theta to 2.8e6 m^2/s^2.
     The failure says so; a failure at an ordinary theta does not blame the reduced model."""
     from cohfipy.fields.coupling import HOT_THETA, StepStats, Stepper
 
