@@ -112,3 +112,29 @@ def test_the_fields_agree_with_the_homogeneous_scene_exactly_where_the_analysis_
             assert not homogeneous["as_accurate"]["agglomerate_fraction"], name
             assert finest["agglomerate_fraction"]["mean"] < homogeneous["agglomerate_fraction"]["mean"], name
         assert case["auto"]["scene"] == decide(scene).kind   # the JSON was made with today's rule
+
+
+SCENE_COST = ("homogeneous", "1d", "2d", "3d")   # cheapest first, at any grid
+
+
+def test_auto_picks_the_cheapest_scene_and_model_the_chart_supports_in_every_case_of_its_regime(chart):
+    """Issue 13's rule, against the committed chart: group the cases by what auto decides (one
+    regime a scene kind), keep the runs (scene, model, grid) that are as accurate as the finest in
+    every case of the regime, and the cheapest scene kind among them must be auto's, run with the
+    full model on the model's own grid. A cheaper grid or a reduced model that passes in one case
+    of a regime and fails in another is not evidence for the regime."""
+    regimes = {}
+    for case in chart["cases"].values():
+        regimes.setdefault(case["auto"]["scene"], []).append(case)
+    for kind, cases in regimes.items():
+        passing = None
+        for case in cases:
+            ok = {r["label"].replace(" †", ""): r for r in case["runs"]
+                  if r.get("as_accurate") and all(r["as_accurate"].values())}
+            passing = set(ok) if passing is None else passing & set(ok)
+        runs = {r["label"].replace(" †", ""): r for r in cases[0]["runs"]}
+        cheapest = min((runs[label]["scene"] for label in passing), key=SCENE_COST.index)
+        assert cheapest == kind, (kind, sorted(passing))
+        for case in cases:   # auto's run: its scene's default run, the full model on the model's grid
+            assert case["auto"]["run"].replace(" †", "") in passing
+            assert runs[case["auto"]["run"].replace(" †", "")].get("model", "full") == "full"
