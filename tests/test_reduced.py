@@ -95,6 +95,16 @@ def run_reduced(column, setting):
     return res, kept["state"]
 
 
+def reference_context(full, reference):
+    """The closures of the full model's state at COMPARED_AT (the weights of the shares' sums)."""
+    ph = Physics(full)
+    return context.build(ph, reference, reference, 1.0, ph.mean_pressure_gradient(0.04), 0.04)
+
+
+def weighted_mean(weight, x) -> float:
+    return float(np.sum(weight * x) / np.sum(weight))
+
+
 def dropped_early(res, key):
     t, share = res.time, np.asarray(res.series[key])
     return share[(t > t[1]) & (t <= COMPARED_AT * (1 + 1e-12))]
@@ -107,10 +117,8 @@ def test_the_algebraic_energy_follows_the_full_balance_within_twice_the_share_it
     assert 1e-4 < early.max() < energy.DROPPED_LIMIT
     difference = np.abs(np.log(at.theta / reference.theta))
     # the share is a box measure, sum |N| / sum(cooling): weigh each cell's difference alike
-    ph = Physics(full)
-    ctx = context.build(ph, reference, reference, 1.0, ph.mean_pressure_gradient(0.04), 0.04)
-    cooling = energy.local_balance(ctx, ctx.src, reference.theta)[1]
-    weighted = float(np.sum(cooling * difference) / np.sum(cooling))
+    ctx = reference_context(full, reference)
+    weighted = weighted_mean(energy.local_balance(ctx, ctx.src, reference.theta)[1], difference)
     assert weighted <= 2 * early.max()
     # but the two do differ: the algebraic form is not the full one in disguise
     assert weighted > 1e-2 * early.max()
@@ -130,10 +138,8 @@ def test_the_population_at_equilibrium_follows_the_full_one_within_the_share_it_
     early = dropped_early(reduced, "population_dropped_share")
     assert 1e-4 < early.max() < population.DROPPED_LIMIT
     difference = np.abs(np.log(at.n_2 / reference.n_2))
-    ph = Physics(full)
-    ctx = context.build(ph, reference, reference, 1.0, ph.mean_pressure_gradient(0.04), 0.04)
-    formed = ctx.k_agg * reference.n_1
-    weighted = float(np.sum(formed * difference) / np.sum(formed))
+    ctx = reference_context(full, reference)
+    weighted = weighted_mean(ctx.k_agg * reference.n_1, difference)   # weighted by R_agg
     assert weighted <= early.max()
     assert weighted > 1e-2 * early.max()
     # the total is the full model's: what the split moves is the doublets' share, not the particles
