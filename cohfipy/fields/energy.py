@@ -27,7 +27,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .context import Context
+from .context import Context, sources_at
 from . import terms
 from .operators import Stencil
 from .solvers import sweep_atol
@@ -148,8 +148,6 @@ def equilibrium(ctx: Context, flux, *, stress_work="dissipative"):
     theta, as a fraction of the box's dissipation: sum |residual of the full balance| / sum(V x
     cooling). Where it is small the local equilibrium is what the full balance would give
     (theta differs by about that fraction: docs/reduced.md)."""
-    from .context import sources_at
-
     floor = ctx.physics.theta_floor
     theta = np.maximum(ctx.state.theta, floor)
     tiny = np.finfo(float).tiny
