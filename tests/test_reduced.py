@@ -214,3 +214,16 @@ def test_the_population_at_equilibrium_conserves_the_particles_and_the_mixture_m
     assert np.max(np.abs(volume - volume[0])) < 1e-12 * volume[0]
     scale = 2500.0 * 0.04 * np.max(np.abs(res.series["slip_doublet"]))
     assert np.max(np.abs(res.series["mixture_momentum"])) < 1e-8 * scale
+
+
+@pytest.mark.parametrize("setting", ["options.granular_energy=ALGEBRAIC", "options.granular_energy=1",
+                                     "options.population=eq", "options.population=",
+                                     "options.population=equilibrium,algebraic"])
+def test_a_bad_reduced_model_option_is_one_line_and_exit_2(setting, capsys):
+    from cohfipy.cli import main
+
+    assert main(["run", os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "models",
+                                     "riser.py"), "--scene", "homogeneous", "--set", setting]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    key = setting.split("=")[0]
+    assert len(err) == 1 and f"{key} = " in err[0] and "must be one of transport" in err[0], err
