@@ -1,6 +1,7 @@
 """The paper's structured field runs as a user runs them: 2-s seeded columns and planes, as processes.
 
     python benchmarks/structured.py [--only NAME ...] [--kind 1d|2d|3d] [--end-time T] [--list]
+    python benchmarks/structured.py --merge OTHER/structured.json ...   # runs made in another checkout
 
 Every case is ``cohfipy run models/riser.py --scene KIND --set perturbation=1e-4 --set ...`` run as
 a process (start-up included) with its peak memory. From the JSON and series it writes, this
@@ -341,6 +342,20 @@ def _terminate_as_interrupt():
     signal.signal(signal.SIGTERM, handler)
 
 
+def merge(data, paths) -> list:
+    """Copy into ``data`` each case of the structured.json files ``paths`` that is a run since the
+    sign fix (it records its commit) and differs from this JSON's; the names taken."""
+    taken = []
+    for other in paths:
+        for name, case in json.load(open(other))["cases"].items():
+            mine = data["cases"].get(name)
+            if pre_fix(case) or case == mine:
+                continue
+            data["cases"][name] = case
+            taken.append(name)
+    return taken
+
+
 def main(argv=None):
     _terminate_as_interrupt()
     ap = parser(__doc__)
@@ -352,6 +367,9 @@ def main(argv=None):
     ap.add_argument("--keep", default=None, help="keep each case's frames and checkpoints in KEEP/NAME")
     ap.add_argument("--limit", type=float, default=None, help="stop a case after LIMIT wall seconds (recorded "
                                                               "as failed, with where it was)")
+    ap.add_argument("--merge", nargs="+", default=None, metavar="JSON",
+                    help="take into this JSON the cases of these structured.json files (runs made in other "
+                         "worktrees) that record a commit and differ from this JSON's, then redraw")
     args = parse(ap, argv)
     if args.list:
         print("\n".join(f"{n}: {c[0]} {' '.join(c[1])}" + (f" end_time={c[2]:g}" if len(c) > 2 else "")
@@ -359,7 +377,13 @@ def main(argv=None):
         return 0
     path = os.path.join(args.out, "structured.json")
     data = json.load(open(path)) if os.path.exists(path) else {"machine": machine(), "cases": {}}
-    if not args.redraw:
+    if args.merge:
+        taken = merge(data, args.merge)
+        print(f"merged {len(taken)} cases: {' '.join(taken) or '(none newer)'}")
+        with open(path + ".tmp", "w") as f:
+            json.dump(compact(data), f, separators=(",", ":"))
+        os.replace(path + ".tmp", path)
+    elif not args.redraw:
         names = args.only or [n for n, (k, *_) in CASES.items() if args.kind in (None, k) and k != "3d"]
         for name in names:
             if name not in CASES:

@@ -18,6 +18,7 @@ ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 _BENCH = os.path.join(ROOT, "benchmarks")
 sys.path.insert(0, _BENCH)
 import speed_accuracy as sa  # noqa: E402
+import structured  # noqa: E402
 
 # the benchmarks' folder off the path again: its scripts' names must not shadow packages for the rest
 # of the suite (or for the processes it spawns, which inherit sys.path)
@@ -80,6 +81,18 @@ def test_judge_on_a_made_up_case():
     reduced = runs["2-D fine, algebraic θ"]
     assert reduced["error"]["agglomerate_fraction"] == pytest.approx(0.4)
     assert reduced["as_accurate"]["agglomerate_fraction"] is False
+
+
+def test_a_merge_takes_the_runs_since_the_fix_and_keeps_the_rest(tmp_path):
+    """structured.py --merge: a case from another worktree replaces this JSON's when it records
+    a commit (a run since the sign fix); one without a commit, or equal to this JSON's, is not taken."""
+    mine = {"cases": {"a": dict(steps=1), "b": dict(steps=2, commit="x"), "c": dict(steps=3)}}
+    other = {"cases": {"a": dict(steps=10, commit="y"), "b": dict(steps=2, commit="x"), "c": dict(steps=30),
+                       "d": dict(steps=40, commit="y")}}
+    path = tmp_path / "structured.json"
+    path.write_text(json.dumps(other))
+    assert structured.merge(mine, [str(path)]) == ["a", "d"]
+    assert {n: c["steps"] for n, c in mine["cases"].items()} == dict(a=10, b=2, c=3, d=40)
 
 
 @pytest.fixture(scope="module")
