@@ -67,8 +67,10 @@ class StepStats:
     limit: str = ""                                 # what set the next time step (LIMITS)
     stalled_at: float = 0.0                         # > 0: accepted stalled at this worst residual
     flux_change: list = None                        # the last sweep's change of the solids' face fluxes
-    #: options.granular_energy = "algebraic": the terms it drops over the box's dissipation (energy.equilibrium)
+    #: options.granular_energy = "algebraic": the terms it drops over the box's dissipation (energy.equilibrium),
+    #: evaluated for the accepted sweep only (``dropped_of``: the last sweep's, on demand)
     dropped: float = math.nan
+    dropped_of: object = None
     #: options.population = "equilibrium": the doublets' transport over their formation (population.equilibrium)
     dropped_population: float = math.nan
     #: options.granular_energy = "algebraic": (the largest theta [m^2 s^-2], its cell, its phi) of the last sweep
@@ -156,7 +158,7 @@ class Stepper:
         (options.granular_energy; the algebraic form records its dropped share in ``stats``)."""
         work = self.options.stress_work
         if self.options.granular_energy == "algebraic":
-            theta, clipped, residual, stats.dropped = energy.equilibrium(ctx, face, stress_work=work)
+            theta, clipped, residual, stats.dropped_of = energy.equilibrium(ctx, face, stress_work=work)
             i = int(np.argmax(theta))
             stats.hottest = (float(theta[i]), i, float(ctx.alpha[0][i] + ctx.alpha[1][i]))
             return theta, clipped, residual
@@ -213,7 +215,7 @@ class Stepper:
         p = it.p + self.numerics.pressure_relaxation * p_corr
         it.u, it.flux, it.p = u, face, p - np.mean(p)
         if self.options.granular_energy == "algebraic":   # an algebraic equation: no FiPy term to declare
-            theta, _, _, stats.dropped = energy.equilibrium(ctx, face, stress_work=self.options.stress_work)
+            theta, _, _, stats.dropped_of = energy.equilibrium(ctx, face, stress_work=self.options.stress_work)
         else:
             theta = fipy_terms.solve_energy(dec, ctx, face, stress_work=self.options.stress_work,
                                             solver=self.fipy_solver)
@@ -240,14 +242,12 @@ class Stepper:
             worst = self._sweep(it, state, dt, stats)
             stats.sweeps += 1
             if worst <= num.sweep_tolerance and stats.sweeps >= MIN_SWEEPS:
-                stats.seconds = time.perf_counter() - start
-                return it, stats
+                return it, _accepted(stats, start)
             worst_by_sweep.append(worst)
             if _cannot_converge(worst_by_sweep, num.sweep_tolerance, num.sweeps):
                 if worst <= num.stall_tolerance:   # stalled close enough: accepted, and counted
                     stats.stalled_at = worst
-                    stats.seconds = time.perf_counter() - start
-                    return it, stats
+                    return it, _accepted(stats, start)
                 raise NotConverged(f"stalled after {stats.sweeps} sweeps ({_worst(stats)}): at its rate of "
                                    f"the last {STALL_WINDOW} sweeps it would not converge in {num.sweeps}")
         raise NotConverged(f"{num.sweeps} sweeps without convergence ({_worst(stats)})")
@@ -379,6 +379,15 @@ def _change(new, old, *, scale=None):
     if scale == 0.0:
         return 0.0
     return float(np.max(np.abs(new - old)) / scale)
+
+
+def _accepted(stats: StepStats, start: float) -> StepStats:
+    """The stats of a step whose last sweep is accepted: its wall time, and what is measured of the
+    accepted sweep only (the algebraic granular energy's dropped share)."""
+    if stats.dropped_of is not None:
+        stats.dropped, stats.dropped_of = stats.dropped_of(), None
+    stats.seconds = time.perf_counter() - start
+    return stats
 
 
 def relax_flips(face, old, previous, relaxation) -> tuple:

@@ -141,13 +141,15 @@ def local_balance(ctx: Context, src, theta, *, stress_work="dissipative"):
 
 def equilibrium(ctx: Context, flux, *, stress_work="dissipative"):
     """The algebraic granular energy: (new theta [m^2 s^-2], cells clipped to the floor, the
-    relative local imbalance of the current iterate, the dropped share). One Newton step per
-    cell on ln(heating / cooling) = 0 in ln theta, its slope by a finite difference (so every
-    closure and plugin enters with its own theta dependence). The dropped share is what the full
-    balance's transient, convection, conduction and density-gradient flux amount to at the new
-    theta, as a fraction of the box's dissipation: sum |residual of the full balance| / sum(V x
-    cooling). Where it is small the local equilibrium is what the full balance would give
-    (theta differs by about that fraction: docs/reduced.md)."""
+    relative local imbalance of the current iterate, the dropped share as a function of no
+    arguments). One Newton step per cell on ln(heating / cooling) = 0 in ln theta, its slope by a
+    finite difference (so every closure and plugin enters with its own theta dependence). The
+    dropped share is what the full balance's transient, convection, conduction and density-gradient
+    flux amount to at the new theta, as a fraction of the box's dissipation: sum |residual of the
+    full balance| / sum(V x cooling). Where it is small the local equilibrium is what the full
+    balance would give (theta differs by about that fraction: docs/reduced.md). It costs an
+    assembly of the full balance, and only the accepted sweep's is kept, so it is evaluated on
+    demand (coupling.Stepper.step)."""
     floor = ctx.physics.theta_floor
     theta = np.maximum(ctx.state.theta, floor)
     tiny = np.finfo(float).tiny
@@ -162,9 +164,18 @@ def equilibrium(ctx: Context, flux, *, stress_work="dissipative"):
     clipped = int(np.sum(new < floor))
     new = np.maximum(new, floor)
     residual = float(np.linalg.norm(heat - cool) / (np.linalg.norm(cool) or 1.0))
-    full = assemble(ctx, flux, stress_work=stress_work)
-    volume = ctx.grid.volume
-    dropped = float(np.sum(np.abs(full.residual(new))) / (np.sum(volume * cool) or 1.0))
+    current = ctx.state.theta
+
+    def dropped() -> float:
+        # the balance linearised about this sweep's theta, as when it was solved, though the
+        # iterate has moved on to ``new`` since
+        later, ctx.state.theta = ctx.state.theta, current
+        try:
+            full = assemble(ctx, flux, stress_work=stress_work)
+        finally:
+            ctx.state.theta = later
+        return float(np.sum(np.abs(full.residual(new))) / (np.sum(ctx.grid.volume * cool) or 1.0))
+
     return new, clipped, residual, dropped
 
 
