@@ -48,6 +48,18 @@ def time_commands(commands: dict, repeats: int, *, cwd=None) -> dict:
                    "returncode": codes[name]} for name, t in times.items()}
 
 
+def commit() -> str:
+    """The checked-out commit of the code a benchmark runs (short hash; "unknown" outside git):
+    results record it, so a later change can tell which runs came before it."""
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    try:
+        out = subprocess.run(["git", "-C", root, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                             timeout=10)
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
 def machine() -> dict:
     import numpy
     import scipy

@@ -30,7 +30,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import WRAPPER, doc_path, machine, parse, parser, run_main  # noqa: E402
+from _common import WRAPPER, commit, doc_path, machine, parse, parser, run_main  # noqa: E402
 
 RISER = os.path.join(ROOT, "models", "riser.py")
 NON_COHESIVE = ["closures.cohesion=non_cohesive", "options.mfix_gas_terms=true"]
@@ -103,15 +103,6 @@ def pre_fix(case) -> bool:
     return "commit" not in case
 
 
-def _commit():
-    try:
-        out = subprocess.run(["git", "-C", ROOT, "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
-                             timeout=10)
-        return out.stdout.strip() or "unknown"
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-
-
 def run_case(name, end_time, keep=None, limit=None):
     """Run one case; ``keep``: a folder to keep its frames and checkpoints in (DIR/NAME; a later
     run can restart from them), else they go with a temporary folder; ``limit``: wall seconds
@@ -143,7 +134,7 @@ def run_case(name, end_time, keep=None, limit=None):
         proc = subprocess.CompletedProcess(child.args, child.returncode, "", stderr)
         wall = time.perf_counter() - start
         if not os.path.exists(info) or json.load(open(info))["code"] != 0:
-            return dict(kind=kind, sets=sets, end_time=end_time, commit=_commit(),
+            return dict(kind=kind, sets=sets, end_time=end_time, commit=commit(),
                         failed=proc.stderr.strip().splitlines()[-2:] if "--limit" in proc.stderr
                         else proc.stderr.strip().splitlines()[-1:], wall_time=wall)
         meta, res = json.load(open(info)), json.load(open(result))
@@ -181,7 +172,7 @@ def summarise(name, kind, sets, end_time, res, wall, peak_mb, frames):
                         halves=[float(np.mean(x[h])) for h in halves])
     dt = np.diff(t)
     snapshot = _snapshot(frames, res["cells"])
-    return dict(kind=kind, sets=sets, end_time=end_time, commit=_commit(), window_start=start, cells=res["cells"],
+    return dict(kind=kind, sets=sets, end_time=end_time, commit=commit(), window_start=start, cells=res["cells"],
                 steps=res["steps"],
                 wall_time=wall, solver_time=res["wall_time"], peak_memory_mb=peak_mb, stats=stats,
                 time_step=res["time_step"],

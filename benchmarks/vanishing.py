@@ -24,7 +24,7 @@ import numpy as np
 HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, HERE)
-from _common import machine, parse, parser, run_main  # noqa: E402
+from _common import commit, machine, parse, parser, run_main  # noqa: E402
 
 RULES = ("drag", "neighbour", "none")
 SETS = ["solids_fraction=0.01", "cohesion.v_a_crit=0.0034", "numerics.frames=1"]
@@ -108,7 +108,8 @@ def main(argv=None) -> int:
         print("  ", {k: v for k, v in runs[-1].items() if k != "retry_reasons"}, flush=True)
     path = os.path.join(args.out, "vanishing.json")
     with open(path + ".tmp", "w") as f:
-        json.dump({"machine": machine(), "checkpoint": os.path.basename(args.checkpoint), "runs": runs}, f, indent=1)
+        json.dump({"machine": machine(), "commit": commit(), "checkpoint": os.path.basename(args.checkpoint),
+                   "runs": runs}, f, indent=1)
     os.replace(path + ".tmp", path)
     return 0
 
