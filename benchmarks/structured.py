@@ -201,46 +201,73 @@ def _snapshot(frames, cells):
 
 # ---------------------------------------------------------------------------- figures and table
 
+#: the paper's structured runs, the figures' subject (the table lists every case): per solids
+#: fraction, the case-name pattern and its label
+PAPER_PHI = ("0.00225", "0.01", "0.04")
+PAPER_RUNS = (("1d_phi{}", "1-D"), ("2d_phi{}_va0.34", "2-D, v_a,crit 0.34 cm/s"),
+              ("2d_phi{}_va0.59", "2-D, v_a,crit 0.59 cm/s"), ("1d_noncohesive_phi{}", "1-D non-cohesive"),
+              ("2d_noncohesive_phi{}", "2-D non-cohesive"), ("3d_phi{}", "3-D"))
+SHOWN = (("agglomerate_fraction", "f_agg [-]"), ("entrainment_rate", "J_s [kg m$^{-2}$ s$^{-1}$]"),
+         ("theta", "θ [m$^2$ s$^{-2}$]"))
+
+
+def paper_runs(done) -> dict:
+    """{phi: [(label, name, run), ...]} of the paper's runs among ``done``, in PAPER_RUNS order."""
+    return {phi: [(label, pattern.format(phi), done[pattern.format(phi)]) for pattern, label in PAPER_RUNS
+                  if pattern.format(phi) in done] for phi in PAPER_PHI}
+
+
 def draw(results, out_dir):
+    """The paper's runs: histories of f_agg, J_s and theta and the time step (a column per solids
+    fraction), and the end snapshots of phi and f_agg of the planes (mid-planes of the boxes)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     done = {k: v for k, v in results.items() if "stats" in v}
-    if not done:
+    runs = paper_runs(done)
+    if not any(runs.values()):
         return []
     paths = []
-    fig, axes = plt.subplots(2, 2, figsize=(11, 7), sharex=True)
-    for name, r in done.items():
-        t = np.asarray(r["series"]["time"])
-        for ax, q in zip(axes.flat, ("agglomerate_fraction", "entrainment_rate", "theta", "phi_std")):
-            ax.plot(t, r["series"][q], lw=0.8, label=name)
-            ax.set_ylabel(q)
-    axes[1, 0].set_yscale("log")
-    for ax in axes[1]:
-        ax.set_xlabel("t [s]")
-    axes[0, 0].legend(fontsize=6)
+    colours = {label: f"C{i}" for i, (_, label) in enumerate(PAPER_RUNS)}
+    fig, axes = plt.subplots(len(SHOWN) + 1, len(PAPER_PHI), figsize=(13, 11), sharex=True, squeeze=False)
+    for j, phi in enumerate(PAPER_PHI):
+        axes[0, j].set_title(f"φ = {phi}")
+        for label, _, r in runs[phi]:
+            t = np.asarray(r["series"]["time"])
+            for i, (q, _) in enumerate(SHOWN):
+                axes[i, j].plot(t, r["series"][q], lw=0.8, color=colours[label], label=label)
+            axes[-1, j].semilogy(t, r["series"]["dt"], lw=0.6, color=colours[label])
+        for i, (_, ylabel) in enumerate(SHOWN):
+            axes[i, j].set_ylabel(ylabel)
+        axes[2, j].set_yscale("log")
+        axes[-1, j].set_ylabel("Δt [s]")
+        axes[-1, j].set_xlabel("t [s]")
+        if runs[phi]:
+            axes[0, j].legend(fontsize=7)
+    fig.suptitle("The paper's structured runs, seeded 1e-4 (benchmarks/structured.py)", fontsize=10)
     fig.tight_layout()
     paths.append(_save(fig, out_dir, "structured_histories.png"))
-    fig, ax = plt.subplots(figsize=(8, 4))
-    for name, r in done.items():
-        ax.semilogy(r["series"]["time"], r["series"]["dt"], lw=0.8, label=name)
-    ax.set_xlabel("t [s]")
-    ax.set_ylabel("time step [s]")
-    ax.legend(fontsize=6)
-    fig.tight_layout()
-    paths.append(_save(fig, out_dir, "structured_dt.png"))
-    snaps = {k: v for k, v in done.items() if v.get("snapshot") and v["kind"] != "1d"}
+    for stale in ("structured_dt.png",):   # the time steps are the histories' last row now
+        if os.path.exists(os.path.join(out_dir, stale)):
+            os.remove(os.path.join(out_dir, stale))
+    snaps = [(phi, label, r) for phi in PAPER_PHI for label, _, r in runs[phi]
+             if r.get("snapshot") and r["kind"] != "1d"]
     if snaps:
-        fig, axes = plt.subplots(2, len(snaps), figsize=(2.2 * len(snaps) + 1, 7), squeeze=False)
-        for j, (name, r) in enumerate(snaps.items()):
+        fig, axes = plt.subplots(2, len(snaps), figsize=(1.9 * len(snaps) + 1, 7.5), squeeze=False)
+        for j, (phi, label, r) in enumerate(snaps):
             nx, ny = r["cells"][0], r["cells"][1]
             for i, key in enumerate(("phi", "f_agg")):
                 field = np.asarray(r["snapshot"][key]).reshape(ny, nx)
                 im = axes[i, j].imshow(field, origin="lower", aspect="auto", cmap="viridis")
-                axes[i, j].set_title(f"{name}\n{key} at t = {r['end_time']:g} s", fontsize=7)
-                fig.colorbar(im, ax=axes[i, j])
+                axes[i, j].set_title(f"φ = {phi}, {label.replace(', ', chr(10))}\n{key} at {r['end_time']:g} s",
+                                     fontsize=7)
+                axes[i, j].set_xticks([])
+                axes[i, j].set_yticks([])
+                # six digits: a plane that stays uniform spans 1e-5 of its mean
+                bar = fig.colorbar(im, ax=axes[i, j], format="%.6g")
+                bar.ax.tick_params(labelsize=6)
         fig.tight_layout()
         paths.append(_save(fig, out_dir, "structured_snapshots.png"))
     return paths
@@ -294,7 +321,7 @@ def write_doc(results, path):
             "Wall time and peak memory are the process's.", "",
             *([PRE_FIX, ""] if any(map(pre_fix, results.values())) else []),
             table(results), ""]
-    for name, label in (("structured_histories.png", "histories"), ("structured_dt.png", "time steps"),
+    for name, label in (("structured_histories.png", "histories and time steps"),
                         ("structured_snapshots.png", "snapshots")):
         if os.path.exists(os.path.join(HERE, "results", name)):
             text.append(f"![{label}](../benchmarks/results/{name})")
