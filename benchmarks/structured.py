@@ -249,9 +249,6 @@ def draw(results, out_dir):
     fig.suptitle("The paper's structured runs, seeded 1e-4 (benchmarks/structured.py)", fontsize=10)
     fig.tight_layout()
     paths.append(_save(fig, out_dir, "structured_histories.png"))
-    for stale in ("structured_dt.png",):   # the time steps are the histories' last row now
-        if os.path.exists(os.path.join(out_dir, stale)):
-            os.remove(os.path.join(out_dir, stale))
     snaps = [(phi, label, r) for phi in PAPER_PHI for label, _, r in runs[phi]
              if r.get("snapshot") and r["kind"] != "1d"]
     if snaps:
