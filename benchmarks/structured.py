@@ -239,9 +239,10 @@ def draw(results, out_dir):
             for i, (q, _) in enumerate(SHOWN):
                 axes[i, j].plot(t, r["series"][q], lw=0.8, color=colours[label], label=label)
             axes[-1, j].semilogy(t, r["series"]["dt"], lw=0.6, color=colours[label])
-        for i, (_, ylabel) in enumerate(SHOWN):
+        for i, (q, ylabel) in enumerate(SHOWN):
             axes[i, j].set_ylabel(ylabel)
-        axes[2, j].set_yscale("log")
+            if q == "theta":
+                axes[i, j].set_yscale("log")
         axes[-1, j].set_ylabel("Δt [s]")
         axes[-1, j].set_xlabel("t [s]")
         if runs[phi]:
@@ -357,12 +358,21 @@ def _terminate_as_interrupt():
     signal.signal(signal.SIGTERM, handler)
 
 
+def _write(data, path):
+    """The JSON, compacted, replaced whole (a reader never sees half of it)."""
+    with open(path + ".tmp", "w") as f:
+        json.dump(compact(data), f, separators=(",", ":"))
+    os.replace(path + ".tmp", path)
+
+
 def merge(data, paths) -> list:
     """Copy into ``data`` each case of the structured.json files ``paths`` that is a run since the
     sign fix (it records its commit) and differs from this JSON's; the names taken."""
     taken = []
     for other in paths:
-        for name, case in json.load(open(other))["cases"].items():
+        with open(other) as f:
+            cases = json.load(f)["cases"]
+        for name, case in cases.items():
             mine = data["cases"].get(name)
             if pre_fix(case) or case == mine:
                 continue
@@ -393,11 +403,12 @@ def main(argv=None):
     path = os.path.join(args.out, "structured.json")
     data = json.load(open(path)) if os.path.exists(path) else {"machine": machine(), "cases": {}}
     if args.merge:
+        bad = [p for p in args.merge if not os.path.isfile(p)]
+        if bad:
+            ap.error(f"--merge: no such file {bad[0]!r} (a structured.json of another checkout)")
         taken = merge(data, args.merge)
         print(f"merged {len(taken)} cases: {' '.join(taken) or '(none newer)'}")
-        with open(path + ".tmp", "w") as f:
-            json.dump(compact(data), f, separators=(",", ":"))
-        os.replace(path + ".tmp", path)
+        _write(data, path)
     elif not args.redraw:
         names = args.only or [n for n, (k, *_) in CASES.items() if args.kind in (None, k) and k != "3d"]
         for name in names:
@@ -408,9 +419,7 @@ def main(argv=None):
             # re-read before writing: another run of this benchmark may have added cases meanwhile
             data = json.load(open(path)) if os.path.exists(path) else {"cases": {}}
             data["cases"][name], data["machine"] = r, machine()
-            with open(path + ".tmp", "w") as f:
-                json.dump(compact(data), f, separators=(",", ":"))
-            os.replace(path + ".tmp", path)
+            _write(data, path)
             print(f"  {r.get('failed') or ''} {r['wall_time']:.0f} s", flush=True)
     ordered = {n: data["cases"][n] for n in CASES if n in data["cases"]}
     draw(ordered, args.out)

@@ -95,6 +95,14 @@ def test_a_merge_takes_the_runs_since_the_fix_and_keeps_the_rest(tmp_path):
     assert {n: c["steps"] for n, c in mine["cases"].items()} == dict(a=10, b=2, c=3, d=40)
 
 
+def test_a_merge_of_a_missing_file_is_one_line_and_exit_2(tmp_path, capsys):
+    with pytest.raises(SystemExit) as exc:
+        structured.main(["--out", str(tmp_path), "--merge", str(tmp_path / "none.json")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert "--merge" in err and "none.json" in err
+
+
 @pytest.fixture(scope="module")
 def chart():
     if not os.path.exists(RESULTS):
