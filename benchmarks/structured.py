@@ -406,7 +406,10 @@ def main(argv=None):
         bad = [p for p in args.merge if not os.path.isfile(p)]
         if bad:
             ap.error(f"--merge: no such file {bad[0]!r} (a structured.json of another checkout)")
-        taken = merge(data, args.merge)
+        try:
+            taken = merge(data, args.merge)
+        except (ValueError, KeyError, TypeError, AttributeError) as exc:
+            ap.error(f"--merge: not a structured.json ({type(exc).__name__}: {exc})")
         print(f"merged {len(taken)} cases: {' '.join(taken) or '(none newer)'}")
         _write(data, path)
     elif not args.redraw:

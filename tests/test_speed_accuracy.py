@@ -101,6 +101,11 @@ def test_a_merge_of_a_missing_file_is_one_line_and_exit_2(tmp_path, capsys):
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip().splitlines()[-1]
     assert "--merge" in err and "none.json" in err
+    (tmp_path / "bad.json").write_text("{not json")
+    with pytest.raises(SystemExit) as exc:
+        structured.main(["--out", str(tmp_path), "--merge", str(tmp_path / "bad.json")])
+    assert exc.value.code == 2
+    assert "not a structured.json" in capsys.readouterr().err
 
 
 @pytest.fixture(scope="module")
